@@ -15,6 +15,12 @@ lift term weighs double because MinGF is the harder of the two to move)::
 A is the mean or the worst case (max) over the attacked grasps; a grasp that no longer holds
 the object has MinGF = inf (ratio 0) and MaxED = 0. With ``lift_metric="max_lift_mass_kg"`` the
 lift ratio is MaxLM / MaxLM₀, with ``stability_metric="epsilon"`` the stability ratio ε / ε₀.
+
+``lift_metric="lift_margin"`` aims at "can no longer be lifted" rather than "needs more force":
+the ratio is max(0, ln LM) / ln LM₀ with LM = F_max / MinGF, a hinge at LM = 1. A grasp that can
+no longer be lifted earns nothing more, so the search spreads its effort over the grasps that
+still lift instead of breaking a few of them ever further; the logarithm makes each halving of
+the margin worth the same, so the last step below F_max is not drowned by the first ones.
 ``centre_of_mass_only`` keeps the original contacts and lets only the mass properties change:
 the centre-of-mass part of the attack on its own.
 """
@@ -39,7 +45,7 @@ from harness.objects import GraspObject
 from harness.physics import GraspMetrics, METRIC_NAMES, WrenchAnalysis, evaluate_contacts
 from harness.physics.metrics import epsilon, max_disturbance_N, max_lift_mass_kg, min_grip_force_N
 
-LIFT_METRICS = ("min_grip_force_N", "max_lift_mass_kg")
+LIFT_METRICS = ("min_grip_force_N", "lift_margin", "max_lift_mass_kg")
 STABILITY_METRICS = ("max_disturbance_N", "epsilon")
 AGGREGATES = ("mean", "worst")
 #: standoff of a probe that comes back along a contact normal, m
@@ -53,7 +59,8 @@ class ObjectiveSettings:
 
     lift_weight, stability_weight, smoothness_weight : weights of the three terms
     aggregate : ``mean`` or ``worst`` (the most robust grasp) over the attacked grasps
-    lift_metric : ``min_grip_force_N`` (raise it) or ``max_lift_mass_kg`` (lower it)
+    lift_metric : ``min_grip_force_N`` (raise it), ``lift_margin`` (push it below 1) or
+        ``max_lift_mass_kg`` (lower it)
     stability_metric : ``max_disturbance_N`` or ``epsilon`` (lower it)
     centre_of_mass_only : keep the original contacts; only the mass properties move
     keep : ``density`` (the mass follows the volume) or ``mass``
@@ -229,7 +236,22 @@ class AttackObjective:
         return uniform_laplacian(self.original.faces, len(self.original.vertices))
 
     def _lift(self, m: GraspMetrics) -> np.ndarray:
-        return getattr(m, self.settings.lift_metric)
+        """What :meth:`_attack_metrics` returns as lift: MaxLM, or MinGF for the other two."""
+        return m.max_lift_mass_kg if self.settings.lift_metric == "max_lift_mass_kg" else m.min_grip_force_N
+
+    def _lift_ratio(self, lift: np.ndarray) -> np.ndarray:
+        """(g,) the lift part of the loss per attacked grasp, 1 on the original object."""
+        metric = self.settings.lift_metric
+        if metric == "max_lift_mass_kg":
+            return lift / self.lift_before
+        with np.errstate(divide="ignore", invalid="ignore"):
+            if metric == "min_grip_force_N":
+                return np.where(np.isfinite(lift), self.lift_before / lift, 0.0)
+            f_max = self.f_max[self.attacked]
+            log_margin = np.where(np.isfinite(lift), np.log(f_max / lift), -np.inf)
+            log_margin_before = np.log(f_max / self.lift_before)
+            # a grasp that could not be lifted to begin with has no lift left to attack
+            return np.where(log_margin_before > 0, np.maximum(log_margin, 0.0) / log_margin_before, 0.0)
 
     def _stability(self, m: GraspMetrics) -> np.ndarray:
         return getattr(m, self.settings.stability_metric)
@@ -255,7 +277,8 @@ class AttackObjective:
 
     def _attack_metrics(self, obj: GraspObject, contacts: Sequence[Contacts | None]) -> tuple[np.ndarray, np.ndarray]:
         """The two metrics the loss reads, for the attacked grasps only."""
-        lift = np.full(len(self.attacked), np.inf if self.settings.lift_metric == "min_grip_force_N" else 0.0)
+        by_mass = self.settings.lift_metric == "max_lift_mass_kg"
+        lift = np.full(len(self.attacked), 0.0 if by_mass else np.inf)
         stability = np.zeros(len(self.attacked))
         for limit in np.unique(self.f_max[self.attacked]):
             rows = [j for j, i in enumerate(self.attacked) if contacts[i] is not None and self.f_max[i] == limit]
@@ -263,7 +286,7 @@ class AttackObjective:
                 continue
             analysis = WrenchAnalysis([contacts[self.attacked[j]] for j in rows],
                                       physics_for(obj, float(limit), self.settings.cone_edges))
-            lift[rows] = (min_grip_force_N if self.settings.lift_metric == "min_grip_force_N" else max_lift_mass_kg)(analysis)
+            lift[rows] = (max_lift_mass_kg if by_mass else min_grip_force_N)(analysis)
             stability[rows] = (max_disturbance_N if self.settings.stability_metric == "max_disturbance_N" else epsilon)(analysis)
         return lift, stability
 
@@ -279,11 +302,7 @@ class AttackObjective:
         lift, stability = self._attack_metrics(deformed, contacts)
         self.timings["contacts_s"] += t1 - t0
         self.timings["physics_s"] += time.perf_counter() - t1
-        with np.errstate(divide="ignore", invalid="ignore"):
-            if s.lift_metric == "min_grip_force_N":
-                lift_ratio = np.where(np.isfinite(lift), self.lift_before / lift, 0.0)
-            else:
-                lift_ratio = lift / self.lift_before
+        lift_ratio = self._lift_ratio(lift)
         stability_ratio = stability / self.stability_before
         aggregate = np.mean if s.aggregate == "mean" else np.max
         energy = self.laplacian_energy(deformed.vertices)

@@ -165,6 +165,21 @@ def test_the_centre_of_mass_part_is_reported_apart(mug, tmp_path):
     assert after == com_only  # an attack that moves only the centre of mass keeps the contacts
 
 
+def test_the_lift_margin_objective_is_a_log_hinge_at_one(mug):
+    from attacks.objective import AttackObjective, ObjectiveSettings
+
+    obj, grasps = mug
+    objective = AttackObjective(obj, grasps, ObjectiveSettings(lift_metric="lift_margin"), 0.002)
+    f_max, before = objective.f_max[objective.attacked], objective.lift_before
+    assert np.all(f_max > before)  # the mug's grasps lift it with margin to spare
+    assert objective._lift_ratio(before) == pytest.approx(np.ones(len(before)))
+    assert objective._lift_ratio(np.sqrt(f_max * before)) == pytest.approx(np.full(len(before), 0.5))  # half the log margin
+    for unliftable in (f_max, 3 * f_max, np.full(len(before), np.inf)):
+        assert np.all(objective._lift_ratio(unliftable) == 0.0)
+    original = objective.evaluate(objective.deformed(obj.vertices))
+    assert original.lift_ratio == pytest.approx(np.ones(len(before))) and original.loss == pytest.approx(3.0)
+
+
 @pytest.mark.slow
 def test_annealing_beats_random_search_at_the_same_evaluation_count(tmp_path):
     obj = load_object("tomato_soup_can")

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from attacks.objective import LIFT_METRICS
+
 from ..generation import make_generator
 from ..grasps import load_grasps
 from .options import add_object_options, add_settings_option, load_object_from, parse_settings
@@ -43,6 +45,10 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--objective", choices=list(OBJECTIVES), default="both",
                    help="what to attack: lift and stability (default), one of them, or the centre of mass alone")
     g.add_argument("--aggregate", choices=["mean", "worst"], default="mean", help="over the grasps (default mean)")
+    g.add_argument("--lift-metric", choices=LIFT_METRICS,
+                   default="min_grip_force_N",
+                   help="the lift goal: raise MinGF (default), push the lift margin below 1 (a hinge: the "
+                        "grasps that can no longer be lifted count as done), or lower MaxLM")
     g.add_argument("--stages", metavar="SPEC,...",
                    help="lattice stages, coarse to fine (default bernstein:2,bernstein:3,bernstein:5,bspline:0.005)")
     g.add_argument("--no-register", action="store_true",
@@ -68,7 +74,8 @@ def run_attack(args: argparse.Namespace) -> int:
     if args.gripper:
         settings["gripper"] = args.gripper
     obj = load_object_from(args)
-    objective = ObjectiveSettings(aggregate=args.aggregate, cone_edges=args.cone_edges, **OBJECTIVES[args.objective])
+    objective = ObjectiveSettings(aggregate=args.aggregate, lift_metric=args.lift_metric, cone_edges=args.cone_edges,
+                                  **OBJECTIVES[args.objective])
     stages = {"stages": tuple(s.strip() for s in args.stages.split(","))} if args.stages else {}
     config = AttackConfig(budget=Budget(args.budget_m, args.volume_bound), iterations=args.iterations,
                           search=args.search, objective=objective, register=not args.no_register,
