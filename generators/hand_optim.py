@@ -11,7 +11,8 @@ Rounds of ``restarts`` fits run until ``n`` grasps are kept or ``max_rounds`` ha
 kept when its contacts (:func:`harness.hands.contacts.hand_contacts`) show the asked manner
 (:func:`harness.hands.captions.manner_of`), more than half of them lie in the asked region, the
 fingers keep apart and the forearm out of the object, its penetration depth is at most
-``max_penetration_cm``, its contacts are in force closure and lift the object with the hand's
+``max_penetration_cm`` and its intersection volume (SIV, metrics.md §5) at most
+``max_intersection_volume_cm3``, its contacts are in force closure and lift the object with the hand's
 F_max (``lift_margin`` ≥ ``min_lift_margin``), and the hand, held still, holds the object in
 PyBullet: the object's centre of mass moves at most ``max_sim_displacement_cm`` in the 35-step
 test of metrics.md §5 (SD; the simulator validates the synthesis, as DexGraspNet's does). Kept grasps are ranked by ε,
@@ -46,6 +47,7 @@ from harness.semantics.agreement import in_region
 from harness.semantics.instructions import parse_instruction as read_instruction
 from harness.simulation.decomposition import decompose
 from harness.simulation.hand_plausibility import (
+    intersection_volume_cm3,
     penetration_depth_cm,
     sim_displacement_cm,
 )
@@ -66,6 +68,10 @@ class HandOptimSettings:
     hand_model, mano_path : the hand backend and, for mano, its model file
     max_rounds : rounds of fits before giving up on ``n`` grasps
     max_penetration_cm : the deepest a kept grasp's hand may be inside the object
+    max_intersection_volume_cm3 : the most of the object's voxels a kept grasp's closed hand may
+        cover; the default, about twice what a power grasp whose palm lies on the object covers
+        (2–3 cm³ at the 0.5 cm pitch), drops hands that enclose part of the object (a finger
+        through a handle, skin folded round a rim) while their depth stays small
     max_sim_displacement_cm : the farthest the object may move in the static-hand simulation
         (metrics.md §5's SD; ``None``: not simulated)
     min_lift_margin : the least F_max / MinGF a kept grasp must have
@@ -81,6 +87,7 @@ class HandOptimSettings:
     mano_path: str | None = None
     max_rounds: int = 6
     max_penetration_cm: float = 0.3
+    max_intersection_volume_cm3: float = 5.0
     max_sim_displacement_cm: float | None = 1.0
     min_lift_margin: float = 1.0
     max_finger_overlap_mm: float = 2.0
@@ -96,8 +103,8 @@ class HandOptimSettings:
             region_id(self.region)
         if int(self.max_rounds) < 1:
             raise ConfigError("max_rounds must be ≥ 1")
-        if self.max_penetration_cm <= 0 or self.min_lift_margin < 0:
-            raise ConfigError("max_penetration_cm must be > 0 and min_lift_margin ≥ 0")
+        if self.max_penetration_cm <= 0 or self.max_intersection_volume_cm3 <= 0 or self.min_lift_margin < 0:
+            raise ConfigError("max_penetration_cm and max_intersection_volume_cm3 must be > 0 and min_lift_margin ≥ 0")
 
 
 class HandOptimGenerator:
@@ -166,6 +173,7 @@ class HandOptimGenerator:
         vertices = posed_vertices(self.hand, poses, dofs)
         apart = (terms["self_collision"] <= s.max_finger_overlap_mm ** 2) & (terms["forearm"] <= s.max_forearm_overlap_mm ** 2)
         candidates: list[tuple[int, Grasp]] = []
+        closed = self.hand.closed
         reject("fingers or forearm overlap", int(np.sum(~apart)))
         for b in np.flatnonzero(apart):
             grasp, found = hand_grasp(self.hand, obj, regions, poses[b], dofs[b], f"fit{start + b:05d}",
@@ -176,6 +184,8 @@ class HandOptimGenerator:
                 reject("contacts outside the region")
             elif penetration_depth_cm(obj, vertices[b]) > s.max_penetration_cm:
                 reject("penetration")
+            elif intersection_volume_cm3(obj, closed.vertices(vertices[b]), closed.faces) > s.max_intersection_volume_cm3:
+                reject("intersection volume")
             else:
                 candidates.append((b, grasp))
         if not candidates:
@@ -183,7 +193,6 @@ class HandOptimGenerator:
         analysis = WrenchAnalysis([g.contacts for _, g in candidates],
                                   physics_for(obj, self.gripper.f_max_N, s.cone_edges))
         closure, margin, eps = force_closure(analysis), lift_margin(analysis), epsilon(analysis)
-        closed = self.hand.closed
         out = []
         for i, (b, grasp) in enumerate(candidates):
             if not closure[i]:

@@ -19,7 +19,7 @@ from harness.hands.grasps import grasp_hand
 from harness.hands.labels import PAD
 from harness.hands.skeleton import PALM
 from harness.objects import load_object
-from harness.simulation.hand_plausibility import penetration_depth_cm
+from harness.simulation.hand_plausibility import intersection_volume_cm3, penetration_depth_cm
 
 pytestmark = pytest.mark.slow
 
@@ -65,8 +65,18 @@ def test_default_generator_gives_pinches_in_force_closure(soup, anny, grasps):
         assert grasp.gripper == "human-hand" and set(grasp.contacts.fingers.tolist()) == {0, 1}
         assert grasp.hand["manner"] == "pinch"
         assert grasp.hand["caption"].startswith("The thumb and the index finger pinch the ")
-        _, vertices = grasp_hand(grasp)
+        hand, vertices = grasp_hand(grasp)
         assert penetration_depth_cm(soup, vertices) <= 0.3
+        assert intersection_volume_cm3(soup, hand.closed.vertices(vertices), hand.closed.faces) <= 5.0
+
+
+def test_hands_covering_more_of_the_object_than_allowed_are_rejected(soup, anny):
+    strict = make_generator("hand-optim", max_intersection_volume_cm3=1e-6, restarts=8, max_rounds=1)
+    grasp_set = strict.generate(soup, 1, 0)
+    assert grasp_set.meta["rejected"].get("intersection volume", 0) > 0
+    for grasp in grasp_set.grasps:  # only hands that cover none of the object's voxels
+        hand, vertices = grasp_hand(grasp)
+        assert intersection_volume_cm3(soup, hand.closed.vertices(vertices), hand.closed.faces) == 0.0
 
 
 def test_grasps_file_round_trip_and_the_command_line(soup, grasps, tmp_path, capsys):
