@@ -11,6 +11,7 @@ from harness.simulation.decomposition import decompose
 from harness.simulation.hand_plausibility import (
     SD_STEPS,
     TIME_STEP_S,
+    hand_plausibility,
     intersection_volume_cm3,
     object_voxels,
     penetration_depth_cm,
@@ -63,3 +64,6 @@ def test_simulation_displacement_of_a_held_and_a_dropped_object(cube, tmp_path):
     away = slab([0.0, 0.0, -1.0])
     fall = 0.5 * 9.81 * (SD_STEPS * TIME_STEP_S) ** 2 * 100  # cm, free fall over the 35 steps
     assert sim_displacement_cm(obj, pieces, away.vertices, away.faces) == pytest.approx(fall, rel=0.05)
+    both = hand_plausibility(obj, away.vertices, away.vertices, away.faces, pieces)  # one simulation for both
+    assert both.sim_displacement_cm == sim_displacement_cm(obj, pieces, away.vertices, away.faces)
+    assert both.sim_displacement_2s_cm == sim_displacement_2s_cm(obj, pieces, away.vertices, away.faces)

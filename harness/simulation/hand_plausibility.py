@@ -81,9 +81,12 @@ def intersection_volume_cm3(obj: GraspObject, closed_hand_vertices: np.ndarray, 
     return float(inside.sum() * (pitch_m * 100.0) ** 3)
 
 
-def _displacement_cm(obj: GraspObject, pieces: ConvexPieces, hand_vertices: np.ndarray, hand_faces: np.ndarray,
-                     steps: int) -> float:
+def _displacements_cm(obj: GraspObject, pieces: ConvexPieces, hand_vertices: np.ndarray, hand_faces: np.ndarray,
+                      steps: tuple[int, ...]) -> tuple[float, ...]:
+    """How far the object's centre of mass has moved after each of ``steps`` (increasing) steps
+    of one simulation, cm."""
     client = pybullet.connect(pybullet.DIRECT)
+    moved = []
     try:
         pybullet.setPhysicsEngineParameter(fixedTimeStep=TIME_STEP_S, numSolverIterations=SOLVER_ITERATIONS,
                                            numSubSteps=0, deterministicOverlappingPairs=1, physicsClientId=client)
@@ -95,24 +98,28 @@ def _displacement_cm(obj: GraspObject, pieces: ConvexPieces, hand_vertices: np.n
         set_contact_materials(hand, [-1], HAND_FRICTION, 0.0, client)
         body, _ = object_body(client, pieces.vertices, obj.mass_kg, obj.com_m, obj.inertia_kg_m2, obj.mu, obj.gamma_m)
         start = np.array(pybullet.getBasePositionAndOrientation(body, physicsClientId=client)[0])
-        for _ in range(steps):
-            pybullet.stepSimulation(physicsClientId=client)
-        end = np.array(pybullet.getBasePositionAndOrientation(body, physicsClientId=client)[0])
+        done = 0
+        for count in steps:
+            for _ in range(count - done):
+                pybullet.stepSimulation(physicsClientId=client)
+            done = count
+            end = np.array(pybullet.getBasePositionAndOrientation(body, physicsClientId=client)[0])
+            moved.append(float(np.linalg.norm(end - start) * 100.0))
     finally:
         pybullet.disconnect(client)
-    return float(np.linalg.norm(end - start) * 100.0)
+    return tuple(moved)
 
 
 def sim_displacement_cm(obj: GraspObject, pieces: ConvexPieces, closed_hand_vertices: np.ndarray,
                         closed_hand_faces: np.ndarray) -> float:
     """SD: how far the object's centre of mass moves in 35 steps held by the static hand, cm."""
-    return _displacement_cm(obj, pieces, closed_hand_vertices, closed_hand_faces, SD_STEPS)
+    return _displacements_cm(obj, pieces, closed_hand_vertices, closed_hand_faces, (SD_STEPS,))[0]
 
 
 def sim_displacement_2s_cm(obj: GraspObject, pieces: ConvexPieces, closed_hand_vertices: np.ndarray,
                            closed_hand_faces: np.ndarray) -> float:
     """SD over 2 s (480 steps), the longer variant, cm."""
-    return _displacement_cm(obj, pieces, closed_hand_vertices, closed_hand_faces, SD_LONG_STEPS)
+    return _displacements_cm(obj, pieces, closed_hand_vertices, closed_hand_faces, (SD_LONG_STEPS,))[0]
 
 
 def hand_plausibility(obj: GraspObject, hand_vertices: np.ndarray, closed_hand_vertices: np.ndarray,
@@ -120,9 +127,11 @@ def hand_plausibility(obj: GraspObject, hand_vertices: np.ndarray, closed_hand_v
     """All of metrics.md §5's hand figures of one grasp (the pieces decomposed and cached when
     not given)."""
     pieces = pieces if pieces is not None else decompose(obj.vertices, obj.faces, where=obj.name)
+    # the first 35 steps of the 2 s run are the 35-step test: one simulation gives both
+    short, long = _displacements_cm(obj, pieces, closed_hand_vertices, closed_hand_faces, (SD_STEPS, SD_LONG_STEPS))
     return HandPlausibility(
         penetration_depth_cm(obj, hand_vertices),
         intersection_volume_cm3(obj, closed_hand_vertices, closed_hand_faces),
-        sim_displacement_cm(obj, pieces, closed_hand_vertices, closed_hand_faces),
-        sim_displacement_2s_cm(obj, pieces, closed_hand_vertices, closed_hand_faces),
+        short,
+        long,
     )
