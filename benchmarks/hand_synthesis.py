@@ -23,6 +23,7 @@ import numpy as np
 from harness.errors import ConfigError
 from harness.evaluate import evaluate_grasps
 from harness.generation import make_generator
+from harness.hands.captions import MANNERS
 from harness.hands.field import object_field
 from harness.hands.grasps import grasp_hand
 from harness.hands.regions import object_regions
@@ -32,7 +33,6 @@ from harness.simulation.decomposition import decompose
 from harness.simulation.hand_plausibility import hand_plausibility
 
 OBJECTS = ("banana", "cracker_box", "mustard_bottle", "power_drill", "tomato_soup_can", "mug")
-MANNERS = ("pinch", "tripod", "power", "lateral")
 FIGURES = ("penetration_depth_cm", "intersection_volume_cm3", "sim_displacement_cm", "sim_displacement_2s_cm")
 
 

@@ -12,6 +12,8 @@ import json
 
 from ..errors import ConfigError
 from ..grasps import GraspSet, load_grasps, save_grasps
+from ..hands.captions import MANNERS
+from ..hands.regions import REGION_NAMES
 from ..io import json_safe
 from .options import (
     add_object_options,
@@ -21,8 +23,6 @@ from .options import (
 )
 from .table import text_table
 
-MANNERS = ("pinch", "tripod", "power", "lateral")
-REGIONS = ("top", "bottom", "side", "handle")
 
 
 def add_parsers(sub: argparse._SubParsersAction) -> None:
@@ -37,7 +37,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     source = r.add_mutually_exclusive_group()
     source.add_argument("--grasps", metavar="FILE", help="hand grasps to draw (advgrasp.grasps/1 with 'hand' and 'joints')")
     source.add_argument("--manner", choices=MANNERS, help="synthesise grasps in this manner (default pinch)")
-    r.add_argument("--region", choices=REGIONS, help="synthesise grasps on this region of the object (default anywhere)")
+    r.add_argument("--region", choices=REGION_NAMES, help="synthesise grasps on this region of the object (default anywhere)")
     r.add_argument("-n", type=int, default=8, metavar="N", help="grasps to synthesise (default 8)")
     r.add_argument("--seed", type=int, default=0, metavar="S", help="random seed (default 0)")
     add_settings_option(r)

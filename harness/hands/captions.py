@@ -18,10 +18,12 @@ import numpy as np
 
 from .contacts import HandContacts
 from .labels import RADIAL
+from .manners import MANNERS as _MANNERS
 from .regions import REGION_NAMES
 from .skeleton import PALM
 
-MANNERS = ("pinch", "tripod", "power", "lateral")
+#: the manners' names, in the order of :data:`harness.hands.manners.MANNERS`
+MANNERS = tuple(_MANNERS)
 FINGER_PHRASES = ("the thumb", "the index finger", "the middle finger", "the ring finger", "the little finger")
 
 
