@@ -53,12 +53,12 @@ MANNERS: dict[str, Manner] = {
                     {**_fingers(_HALF, "index"), **_fingers(_CURLED, "middle", "ring", "little")}),
     "tripod": Manner("tripod", ("thumb_pad", "index_pad", "middle_pad"), (3, 4, PALM), (0.005, 0.075), 0.09,
                      {**_fingers(_HALF, "index", "middle"), **_fingers(_CURLED, "ring", "little")}),
-    "lateral": Manner("lateral", ("thumb_pad", "index_side"), (2, 3, 4, PALM), (0.002, 0.03), 0.05,
-                      {"index_mcp_flexion": 0.9, "index_pip_flexion": 1.3, "index_dip_flexion": 0.8,
-                       **_fingers(_CURLED, "middle", "ring", "little")}),
     "power": Manner("power", ("palm", "thumb_pad", "index_pad", "middle_pad", "ring_pad", "little_pad"), (),
                     (0.006, 0.09), 0.08, _fingers({"mcp_flexion": 0.5, "pip_flexion": 0.6, "dip_flexion": 0.4},
                                                   "index", "middle", "ring", "little")),
+    "lateral": Manner("lateral", ("thumb_pad", "index_side"), (2, 3, 4, PALM), (0.002, 0.03), 0.05,
+                      {"index_mcp_flexion": 0.9, "index_pip_flexion": 1.3, "index_dip_flexion": 0.8,
+                       **_fingers(_CURLED, "middle", "ring", "little")}),
 }
 
 
