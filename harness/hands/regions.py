@@ -89,18 +89,25 @@ class ObjectRegions:
         return ids
 
 
+def tangent_chords(surface: Surface, origins: np.ndarray, first: np.ndarray, second: np.ndarray,
+                   directions: int) -> tuple[np.ndarray, np.ndarray]:
+    """A fan of ``directions`` lines through each origin (N, 3) in the plane of the unit vectors
+    ``first`` and ``second`` (N, 3), half a turn round: their directions (N, K, 3) and the
+    object's chord along each (N, K), m (inf where a ray leaves without meeting the surface)."""
+    angles = np.pi * np.arange(directions) / directions
+    dirs = np.cos(angles)[None, :, None] * first[:, None] + np.sin(angles)[None, :, None] * second[:, None]
+    rays = np.concatenate([dirs, -dirs], axis=1).reshape(-1, 3)
+    t, _ = surface.first_hits(np.repeat(origins, 2 * directions, axis=0), rays)
+    t = t.reshape(len(origins), 2, directions)
+    return dirs, t[:, 0] + t[:, 1]
+
+
 def _chords(surface: Surface, origins: np.ndarray, normals: np.ndarray) -> np.ndarray:
     """(N,) the shortest chord through each origin along tangent directions of its normal."""
     helper = np.where(np.abs(normals[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]])
     a = np.cross(normals, helper)
     a /= np.linalg.norm(a, axis=1, keepdims=True)
-    b = np.cross(normals, a)
-    angles = np.pi * np.arange(CHORD_DIRECTIONS) / CHORD_DIRECTIONS
-    dirs = np.cos(angles)[None, :, None] * a[:, None] + np.sin(angles)[None, :, None] * b[:, None]  # (N, K, 3)
-    rays = np.concatenate([dirs, -dirs], axis=1).reshape(-1, 3)
-    t, _ = surface.first_hits(np.repeat(origins, 2 * CHORD_DIRECTIONS, axis=0), rays)
-    t = t.reshape(len(origins), 2, CHORD_DIRECTIONS)
-    return (t[:, 0] + t[:, 1]).min(axis=1)
+    return tangent_chords(surface, origins, a, np.cross(normals, a), CHORD_DIRECTIONS)[1].min(axis=1)
 
 
 _REGIONS: Memo[ObjectRegions] = Memo()

@@ -39,7 +39,7 @@ from .field import DistanceField
 from .labels import vertex_areas
 from .manners import MANNERS, Manner
 from .model import HandModel, HandPose
-from .regions import ObjectRegions
+from .regions import ObjectRegions, tangent_chords
 from .skeleton import DOF_TABLE, dof_names, joint_of
 
 
@@ -303,11 +303,7 @@ class HandFitter:
         """Tangent directions (N, C, 3) of each normal and the object's chord (N, C) through
         each middle point along them, m."""
         e = _frames(normals, np.cross(normals, [[0.3, 0.5, 0.8]]) + [[1e-3, 0, 0]])
-        angles = np.pi * np.arange(candidates) / candidates
-        dirs = np.cos(angles)[None, :, None] * e[:, None, :, 1] + np.sin(angles)[None, :, None] * e[:, None, :, 2]
-        rays = np.concatenate([dirs, -dirs], axis=1).reshape(-1, 3)
-        t, _ = self.surface.first_hits(np.repeat(middle, 2 * candidates, axis=0), rays)
-        return dirs, t.reshape(len(middle), 2, candidates).sum(axis=1)
+        return tangent_chords(self.surface, middle, e[:, :, 1], e[:, :, 2], candidates)
 
     def start(self, manner: Manner, targets: Targets) -> tuple[HandPose, np.ndarray]:
         """Initial poses and their goals (B, K, 3): the preshape placed so that its pads straddle
