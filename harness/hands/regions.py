@@ -26,6 +26,7 @@ from scipy.spatial import cKDTree
 
 from ..contacts import Surface
 from ..errors import ConfigError
+from ..geometry import perpendiculars
 from ..simulation.decomposition import mesh_hash
 from .memo import Memo
 
@@ -104,10 +105,7 @@ def tangent_chords(surface: Surface, origins: np.ndarray, first: np.ndarray, sec
 
 def _chords(surface: Surface, origins: np.ndarray, normals: np.ndarray) -> np.ndarray:
     """(N,) the shortest chord through each origin along tangent directions of its normal."""
-    helper = np.where(np.abs(normals[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]])
-    a = np.cross(normals, helper)
-    a /= np.linalg.norm(a, axis=1, keepdims=True)
-    return tangent_chords(surface, origins, a, np.cross(normals, a), CHORD_DIRECTIONS)[1].min(axis=1)
+    return tangent_chords(surface, origins, *perpendiculars(normals), CHORD_DIRECTIONS)[1].min(axis=1)
 
 
 _REGIONS: Memo[ObjectRegions] = Memo()
