@@ -16,7 +16,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-import torch
 
 from ..errors import GraspFileError
 from ..grasps import Grasp
@@ -37,8 +36,7 @@ MAX_HAND_EXTENT_M = 1.0
 def hand_frame_pose(hand: HandModel, vertices: np.ndarray) -> np.ndarray:
     """(4, 4) the hand frame's pose in the object frame that best maps the rest palm onto the
     palm of posed vertices (V, 3) (least squares, a proper rotation)."""
-    with torch.no_grad():
-        rest = hand.model_frame_vertices(torch.zeros(1, hand.n_dofs, dtype=torch.float64))[0][0].numpy()
+    rest = hand.rest_in_hand_frame[0]
     palm = hand.labels.part == PALM
     a, b = rest[palm], vertices[palm]
     ca, cb = a.mean(axis=0), b.mean(axis=0)

@@ -145,6 +145,13 @@ class HandModel:
         frame[:3, 3] += ((palm - frame[:3, 3]) @ frame[:3, 2]).mean() * frame[:3, 2]
         return frame
 
+    @cached_property
+    def rest_in_hand_frame(self) -> tuple[np.ndarray, np.ndarray]:
+        """The rest pose's vertices (V, 3) and joints (16, 3) in the hand frame, m (skinned once)."""
+        with torch.no_grad():
+            vertices, joints = self.model_frame_vertices(torch.zeros(1, self.n_dofs, dtype=torch.float64))
+        return vertices[0].numpy(), joints[0].numpy()
+
     def rest_dofs(self) -> np.ndarray:
         """(22,) the joint values of the rest pose (all 0)."""
         return np.zeros(self.n_dofs)

@@ -220,7 +220,7 @@ class HandFitter:
         self.surface = Surface(obj.vertices, obj.faces)
         self._lower = torch.as_tensor(hand.lower)
         self._upper = torch.as_tensor(hand.upper)
-        wrist = torch.as_tensor(hand.model_frame_vertices(torch.zeros(1, hand.n_dofs, dtype=torch.float64))[1][0, 0])
+        wrist = torch.as_tensor(hand.rest_in_hand_frame[1][0])
         self._forearm = wrist + torch.linspace(0.03, 0.12, 4, dtype=torch.float64)[:, None] * torch.tensor(
             [1.0, 0.0, 0.0], dtype=torch.float64)
         self._pairs = torch.triu(torch.ones(5, 5, dtype=torch.bool), diagonal=1)
