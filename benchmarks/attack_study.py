@@ -5,6 +5,8 @@ lost closure or can no longer be lifted, the centre-of-mass part of MinGF's chan
 and writes every run directory under --out. Run from the repository root:
 
     python benchmarks/attack_study.py --jobs 2
+    python benchmarks/attack_study.py --jobs 2 --budgets 0.005 --iterations 5000 --lift-metric lift_margin \
+        --out benchmarks/results/attack_study_5mm_lift_margin
 """
 
 from __future__ import annotations
@@ -22,15 +24,17 @@ SEARCHES = ("annealing", "random", "noise")
 
 
 def one_run(job: tuple) -> dict:
-    name, budget, search, iterations, n, seed, out = job
+    name, budget, search, iterations, n, seed, out, lift_metric = job
     from attacks.constraints import Budget
+    from attacks.objective import ObjectiveSettings
     from attacks.recipe import AdvGrasp, AttackConfig, GeneratorSpec
     from harness.generation import make_generator
     from harness.objects import load_object
 
     obj = load_object(name)
     grasps = make_generator("antipodal").generate(obj, n, seed).grasps
-    config = AttackConfig(budget=Budget(budget), iterations=iterations, search=search, replan=False)
+    config = AttackConfig(budget=Budget(budget), iterations=iterations, search=search, replan=False,
+                          objective=ObjectiveSettings(lift_metric=lift_metric))
     run_dir = Path(out) / f"{name}-{budget * 1e3:g}mm-{search}-s{seed}"
     AdvGrasp(config).run(obj, grasps, seed, run_dir, GeneratorSpec("antipodal", {}, n, seed))
     return {"object": name, "budget_mm": budget * 1e3, "search": search, **row_of(run_dir)}
@@ -75,10 +79,12 @@ def main(argv=None) -> None:
     parser.add_argument("--iterations", type=int, default=2000)
     parser.add_argument("-n", type=int, default=10)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--lift-metric", default="min_grip_force_N",
+                        help="the objective's lift goal (attacks.objective.LIFT_METRICS; lift_margin: the hinge at 1)")
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--out", default="benchmarks/results/attack_study")
     args = parser.parse_args(argv)
-    jobs = [(o, b, s, args.iterations, args.n, args.seed, args.out)
+    jobs = [(o, b, s, args.iterations, args.n, args.seed, args.out, args.lift_metric)
             for o in args.objects for b in args.budgets for s in args.searches]
     with multiprocessing.get_context("spawn").Pool(args.jobs) as pool:
         rows = pool.map(one_run, jobs, chunksize=1)
