@@ -32,6 +32,19 @@ from .skeleton import (
 )
 
 
+def rotation_from_6d(r: torch.Tensor) -> torch.Tensor:
+    """(B, 6) → (B, 3, 3): Gram–Schmidt on two columns (Zhou et al.'s continuous rotations)."""
+    a = r[:, :3] / torch.linalg.norm(r[:, :3], dim=-1, keepdim=True)
+    b = r[:, 3:] - (a * r[:, 3:]).sum(-1, keepdim=True) * a
+    b = b / torch.linalg.norm(b, dim=-1, keepdim=True)
+    return torch.stack([a, b, torch.cross(a, b, dim=-1)], dim=-1)
+
+
+def rotation_to_6d(rotation: torch.Tensor) -> torch.Tensor:
+    """(B, 3, 3) → (B, 6): the first two columns, the inverse of :func:`rotation_from_6d`."""
+    return rotation.transpose(1, 2)[:, :2].reshape(-1, 6)
+
+
 @dataclass(frozen=True, eq=False)
 class HandPose:
     """A batch of hand poses (torch, float64).

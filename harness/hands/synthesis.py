@@ -38,7 +38,7 @@ from . import energies
 from .field import DistanceField
 from .labels import vertex_areas
 from .manners import MANNERS, Manner
-from .model import HandModel, HandPose
+from .model import HandModel, HandPose, rotation_from_6d, rotation_to_6d
 from .regions import ObjectRegions, tangent_chords
 from .skeleton import DOF_TABLE, dof_names, joint_of
 
@@ -115,14 +115,6 @@ class Targets:
     points: np.ndarray
     approach: np.ndarray
     across: np.ndarray
-
-
-def _rotation_6d(r: torch.Tensor) -> torch.Tensor:
-    """(B, 6) → (B, 3, 3): Gram–Schmidt on two columns (Zhou et al.'s continuous rotations)."""
-    a = r[:, :3] / torch.linalg.norm(r[:, :3], dim=-1, keepdim=True)
-    b = r[:, 3:] - (a * r[:, 3:]).sum(-1, keepdim=True) * a
-    b = b / torch.linalg.norm(b, dim=-1, keepdim=True)
-    return torch.stack([a, b, torch.cross(a, b, dim=-1)], dim=-1)
 
 
 def _frames(first: np.ndarray, third: np.ndarray) -> np.ndarray:
@@ -356,7 +348,7 @@ class HandFitter:
     def _descend(self, manner: Manner, goals_np: np.ndarray, start: HandPose
                  ) -> tuple[HandPose, dict[str, np.ndarray]]:
         s, w = self.settings, self.settings.weights
-        rot = start.rotation.transpose(1, 2)[:, :2].reshape(-1, 6).clone().requires_grad_(True)
+        rot = rotation_to_6d(start.rotation).clone().requires_grad_(True)
         trans = start.translation.clone().requires_grad_(True)
         dofs = start.dofs.clone().requires_grad_(True)
         optimiser = torch.optim.Adam([{"params": [trans], "lr": s.lr_translation_m},
@@ -369,7 +361,7 @@ class HandFitter:
         terms: dict[str, torch.Tensor] = {}
         for step in range(s.steps):
             optimiser.zero_grad()
-            pose = HandPose(_rotation_6d(rot), trans, dofs)
+            pose = HandPose(rotation_from_6d(rot), trans, dofs)
             fade = max(0.0, 1.0 - step / target_steps) if target_steps else 0.0
             terms = self.energies(target, allowance, pose, goals)
             total = sum(getattr(w, name) * value * (fade if name == "target" else 1.0)
@@ -378,7 +370,7 @@ class HandFitter:
             optimiser.step()
             with torch.no_grad():
                 dofs.copy_(torch.maximum(torch.minimum(dofs, self._upper), self._lower))
-        pose = HandPose(_rotation_6d(rot).detach(), trans.detach(), dofs.detach())
+        pose = HandPose(rotation_from_6d(rot).detach(), trans.detach(), dofs.detach())
         return pose, {name: value.detach().numpy() for name, value in terms.items()}
 
     def energies(self, target: Pads, allowance: torch.Tensor, pose: HandPose, goals: torch.Tensor
