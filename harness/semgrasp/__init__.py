@@ -1,0 +1,1 @@
+"""The SemGrasp method at a CPU's size: grasp tokens (:mod:`.tokenizer`)."""
