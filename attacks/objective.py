@@ -43,9 +43,10 @@ from harness.grippers import get_gripper, known_gripper
 from harness.grippers.base import ParallelJawGripper
 from harness.objects import GraspObject
 from harness.physics import GraspMetrics, METRIC_NAMES, WrenchAnalysis, evaluate_contacts
-from harness.physics.metrics import epsilon, max_disturbance_N, max_lift_mass_kg, min_grip_force_N
+from harness.physics.metrics import epsilon, lift_margin, max_disturbance_N, max_lift_mass_kg, min_grip_force_N
 
-LIFT_METRICS = ("min_grip_force_N", "lift_margin", "max_lift_mass_kg")
+LIFT_FUNCTIONS = {"min_grip_force_N": min_grip_force_N, "lift_margin": lift_margin, "max_lift_mass_kg": max_lift_mass_kg}
+LIFT_METRICS = tuple(LIFT_FUNCTIONS)
 STABILITY_METRICS = ("max_disturbance_N", "epsilon")
 AGGREGATES = ("mean", "worst")
 #: standoff of a probe that comes back along a contact normal, m
@@ -236,8 +237,7 @@ class AttackObjective:
         return uniform_laplacian(self.original.faces, len(self.original.vertices))
 
     def _lift(self, m: GraspMetrics) -> np.ndarray:
-        """What :meth:`_attack_metrics` returns as lift: MaxLM, or MinGF for the other two."""
-        return m.max_lift_mass_kg if self.settings.lift_metric == "max_lift_mass_kg" else m.min_grip_force_N
+        return getattr(m, self.settings.lift_metric)
 
     def _lift_ratio(self, lift: np.ndarray) -> np.ndarray:
         """(g,) the lift part of the loss per attacked grasp, 1 on the original object."""
@@ -247,9 +247,8 @@ class AttackObjective:
         with np.errstate(divide="ignore", invalid="ignore"):
             if metric == "min_grip_force_N":
                 return np.where(np.isfinite(lift), self.lift_before / lift, 0.0)
-            f_max = self.f_max[self.attacked]
-            log_margin = np.where(np.isfinite(lift), np.log(f_max / lift), -np.inf)
-            log_margin_before = np.log(f_max / self.lift_before)
+            log_margin = np.where(lift > 0, np.log(lift), -np.inf)
+            log_margin_before = np.log(self.lift_before)
             # a grasp that could not be lifted to begin with has no lift left to attack
             return np.where(log_margin_before > 0, np.maximum(log_margin, 0.0) / log_margin_before, 0.0)
 
@@ -277,8 +276,8 @@ class AttackObjective:
 
     def _attack_metrics(self, obj: GraspObject, contacts: Sequence[Contacts | None]) -> tuple[np.ndarray, np.ndarray]:
         """The two metrics the loss reads, for the attacked grasps only."""
-        by_mass = self.settings.lift_metric == "max_lift_mass_kg"
-        lift = np.full(len(self.attacked), 0.0 if by_mass else np.inf)
+        lift_of = LIFT_FUNCTIONS[self.settings.lift_metric]
+        lift = np.full(len(self.attacked), np.inf if lift_of is min_grip_force_N else 0.0)
         stability = np.zeros(len(self.attacked))
         for limit in np.unique(self.f_max[self.attacked]):
             rows = [j for j, i in enumerate(self.attacked) if contacts[i] is not None and self.f_max[i] == limit]
@@ -286,7 +285,7 @@ class AttackObjective:
                 continue
             analysis = WrenchAnalysis([contacts[self.attacked[j]] for j in rows],
                                       physics_for(obj, float(limit), self.settings.cone_edges))
-            lift[rows] = (max_lift_mass_kg if by_mass else min_grip_force_N)(analysis)
+            lift[rows] = lift_of(analysis)
             stability[rows] = (max_disturbance_N if self.settings.stability_metric == "max_disturbance_N" else epsilon)(analysis)
         return lift, stability
 

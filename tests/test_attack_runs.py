@@ -170,12 +170,14 @@ def test_the_lift_margin_objective_is_a_log_hinge_at_one(mug):
 
     obj, grasps = mug
     objective = AttackObjective(obj, grasps, ObjectiveSettings(lift_metric="lift_margin"), 0.002)
-    f_max, before = objective.f_max[objective.attacked], objective.lift_before
-    assert np.all(f_max > before)  # the mug's grasps lift it with margin to spare
+    before = objective.lift_before  # the lift margins F_max / MinGF
+    mingf = objective.metrics_before.min_grip_force_N[objective.attacked]
+    assert before == pytest.approx(objective.f_max[objective.attacked] / mingf)
+    assert np.all(before > 1)  # the mug's grasps lift it with margin to spare
     assert objective._lift_ratio(before) == pytest.approx(np.ones(len(before)))
-    assert objective._lift_ratio(np.sqrt(f_max * before)) == pytest.approx(np.full(len(before), 0.5))  # half the log margin
-    for unliftable in (f_max, 3 * f_max, np.full(len(before), np.inf)):
-        assert np.all(objective._lift_ratio(unliftable) == 0.0)
+    assert objective._lift_ratio(np.sqrt(before)) == pytest.approx(np.full(len(before), 0.5))  # half the log margin
+    for unliftable in (1.0, 0.3, 0.0):  # at F_max, past it, broken outright: nothing left to gain
+        assert np.all(objective._lift_ratio(np.full(len(before), unliftable)) == 0.0)
     original = objective.evaluate(objective.deformed(obj.vertices))
     assert original.lift_ratio == pytest.approx(np.ones(len(before))) and original.loss == pytest.approx(3.0)
 
