@@ -14,8 +14,10 @@ grasps with their contacts::
 from __future__ import annotations
 
 import inspect
+import numbers
 from dataclasses import asdict, fields
-from typing import Any, Protocol, Sequence, TypeVar, runtime_checkable
+from types import UnionType
+from typing import Any, Protocol, Sequence, TypeVar, Union, get_args, get_origin, get_type_hints, runtime_checkable
 
 import numpy as np
 
@@ -71,10 +73,33 @@ def settings_from(generator: str, cls: type[Settings], settings: dict[str, Any])
     if unknown:
         raise ConfigError(f"generator {generator!r} has no setting {', '.join(unknown)}; "
                           f"its settings: gripper, {', '.join(known)}")
+    hints = get_type_hints(cls)
+    for key, value in settings.items():
+        allowed = _scalar_kinds(hints.get(key))
+        # bool is an int to Python, not to a user: True is no number of rounds
+        if allowed and value is not None and not any(
+                isinstance(value, kind) and (kind is bool or not isinstance(value, bool)) for kind in allowed):
+            raise ConfigError(f"generator {generator!r}: a setting has a value of the wrong type ({key}={value!r}: "
+                              f"expected {' or '.join(_KIND_NAMES[k] for k in allowed)})")
     try:
         return cls(**settings)
     except (TypeError, ValueError) as err:
         raise ConfigError(f"generator {generator!r}: a setting has a value of the wrong type ({err})") from None
+
+
+_KINDS = {float: numbers.Real, int: numbers.Integral, bool: bool, str: str}
+_KIND_NAMES = {numbers.Real: "a number", numbers.Integral: "an integer", bool: "true or false", str: "text"}
+
+
+def _scalar_kinds(hint: Any) -> tuple[type, ...]:
+    """What a value of a scalar setting (int, float, bool, str, optional or not) may be (numbers
+    of numpy's types too); () for anything else (tuples, nested settings), which the dataclass
+    checks itself."""
+    args = get_args(hint) if get_origin(hint) in (Union, UnionType) else (hint,)
+    args = tuple(a for a in args if a is not type(None))
+    if not args or not all(a in _KINDS for a in args):
+        return ()
+    return tuple(_KINDS[a] for a in args)
 
 
 def distinct_best(order: Sequence[int], centres: np.ndarray, axes: np.ndarray, n: int,
