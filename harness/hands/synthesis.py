@@ -67,9 +67,10 @@ class SynthesisSettings:
     steps : descent steps per round; ``target_fraction`` of them pull the pads to the targets
     lr_translation_m, lr_rotation, lr_dofs : Adam's step sizes (m, 6D rotation entries, rad)
     press_m : how deep the pads aim to press into the surface, m (skin gives); half a millimetre:
-        at 1 mm the static hand held no better (mean SD 0.34 against 0.31 cm) and covered more
-        of the object's surface voxels (mean SIV 1.95 against 1.18 cm³ over some 400 grasps of
-        benchmarks/hand_synthesis.py)
+        at 1 mm the static hand held no better and covered more of the object's surface voxels
+        (benchmarks/hand_synthesis.py, 20 tripod grasps on each of the five YCB objects, all
+        below hand-optim's SIV bound either way: going from 1 to 0.5 mm, mean SIV 0.98 → 0.72
+        cm³, PD 0.062 → 0.027 cm, SD 0.28 → 0.27 cm)
     pad_allowance_m : how deep a pad vertex may be inside before it is penalised, m
     clearance_m : how far the parts a manner keeps off stay from the surface, m
     footprint_m : the height within which skin counts as near the surface (the footprint), m
