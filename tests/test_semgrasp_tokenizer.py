@@ -2,6 +2,7 @@
 straight through, tokens that decode to what the encoder reconstructs, and learning on a toy
 hand whose skin is a fixed linear map of the pose (so the test needs no hand model)."""
 
+import numpy as np
 import pytest
 import torch
 from scipy.spatial.transform import Rotation
@@ -16,8 +17,9 @@ from harness.semgrasp.tokenizer import (
     grasp_parameters,
     mpvpe_mm,
     pose_from_parameters,
-    reconstruction_mm2,
 )
+from harness.objects import load_object
+from harness.semgrasp.training import GraspSamples, TrainingSettings, samples_of, train_tokenizer
 
 SMALL = dict(codebook_sizes=(32, 32, 32), code_dim=16, hidden=64, object_features=32)
 
@@ -75,7 +77,7 @@ def test_configuration_is_checked():
 
 def toy_data(n=384, seed=0):
     """Grasps of six orientations × four manners (with noise) on four box-shaped objects, and a
-    linear skin: (parameters, points over size, size, parameters → vertices)."""
+    linear skin: (samples, pose → vertices)."""
     g = torch.Generator().manual_seed(seed)
     base_R = rotations(6, seed)
     manners = torch.randn(4, 22, generator=g) * 0.5
@@ -91,31 +93,29 @@ def toy_data(n=384, seed=0):
     t = -(0.8 + 0.05 * torch.randn(n, 1, generator=g)) * size[obj, None] * R[:, :, 2]
     x = grasp_parameters(R, t, dofs, centre, size[obj])
     rest = torch.randn(60, 3, generator=g) * 0.03
-    skin = torch.randn(22, 60, 3, generator=g) * 0.005
+    weights = torch.randn(22, 60, 3, generator=g) * 0.005
 
-    def vertices(params, sizes):
-        rot, origin, q = pose_from_parameters(params, torch.zeros(len(params), 3), sizes)
-        local = rest + torch.einsum("bj,jvx->bvx", q, skin)
-        return local @ rot.transpose(1, 2) + origin[:, None]
+    def skin(rotation, origin, q):
+        local = rest + torch.einsum("bj,jvx->bvx", q, weights)
+        return local @ rotation.transpose(1, 2) + origin[:, None]
 
-    return x, points[obj] / size[obj, None, None], size[obj], vertices
+    samples = GraspSamples(x, obj, points / size[:, None, None], torch.zeros(4, 3), size, ("a", "b", "c", "d"))
+    return samples, skin
 
 
 def train(levels, steps=400, seed=0):
-    torch.manual_seed(seed)
-    x, points, size, vertices = toy_data()
-    model = GraspTokenizer(TokenizerConfig(levels=levels, **SMALL))
-    optimiser = torch.optim.Adam(model.parameters(), lr=2e-3)
-    target = vertices(x, size)
-    g = torch.Generator().manual_seed(seed)
-    for _ in range(steps):
-        rows = torch.randint(0, len(x), (64,), generator=g)
-        out = model(x[rows], model.object_features(points[rows], size[rows]))
-        loss = reconstruction_mm2(vertices(out.reconstruction, size[rows]), target[rows]) + out.quantisation_loss
-        optimiser.zero_grad()
-        loss.backward()
-        optimiser.step()
-    return model.eval(), x, points, size, vertices, target
+    samples, skin = toy_data()
+    model, _ = train_tokenizer(samples, skin, TokenizerConfig(levels=levels, **SMALL), TrainingSettings(steps, seed=seed))
+    return model, samples, skin
+
+
+def reconstruct(model, samples, skin):
+    """MPVPE of a tokenizer on the samples, mm, and what it encodes them to."""
+    every = torch.arange(len(samples))
+    with torch.no_grad():
+        features = model.object_features(samples.points[samples.objects], samples.sizes[samples.objects])
+        out = model(samples.params, features)
+        return float(mpvpe_mm(skin(*samples.poses(every, out.reconstruction)), skin(*samples.poses(every)))), out, features
 
 
 @pytest.fixture(scope="module")
@@ -133,37 +133,53 @@ def trained():
 @pytest.mark.parametrize("levels", [1, 2, 3])
 def test_tokens_decode_to_the_reconstruction_and_training_lowers_the_error(trained, levels):
     torch.manual_seed(1)
-    x, points, size, vertices = toy_data()
-    untrained = GraspTokenizer(TokenizerConfig(levels=levels, **SMALL)).eval()
+    samples, skin = toy_data()
+    before, _, _ = reconstruct(GraspTokenizer(TokenizerConfig(levels=levels, **SMALL)).eval(), samples, skin)
+    model, samples, skin = trained[levels]
+    after, out, features = reconstruct(model, samples, skin)
+    assert out.tokens.shape == (len(samples), levels) and out.tokens.dtype == torch.int64
+    for i in range(levels):
+        assert 0 <= out.tokens[:, i].min() and out.tokens[:, i].max() < SMALL["codebook_sizes"][i]
+        # not collapsed: at least the six orientations in ⟨o⟩, the four manners in ⟨m⟩
+        assert len(torch.unique(out.tokens[:, i])) >= (6, 4, 2)[i]
     with torch.no_grad():
-        before = mpvpe_mm(vertices(untrained(x, untrained.object_features(points, size)).reconstruction, size),
-                          vertices(x, size))
-    model, x, points, size, vertices, target = trained[levels]
-    with torch.no_grad():
-        features = model.object_features(points, size)
-        out = model(x, features)
-        assert out.tokens.shape == (len(x), levels) and out.tokens.dtype == torch.int64
-        for i in range(levels):
-            assert 0 <= out.tokens[:, i].min() and out.tokens[:, i].max() < SMALL["codebook_sizes"][i]
-            # not collapsed: at least the six orientations in ⟨o⟩, the four manners in ⟨m⟩
-            assert len(torch.unique(out.tokens[:, i])) >= (6, 4, 2)[i]
         assert torch.allclose(model.decode(out.tokens, features), out.reconstruction, atol=1e-5)
-        after = mpvpe_mm(vertices(out.reconstruction, size), target)
     assert after < 0.5 * before
 
 
 def test_more_tokens_reconstruct_better_on_the_toy_hand(trained):
-    errors = {}
-    for levels, (model, x, points, size, vertices, target) in trained.items():
-        with torch.no_grad():
-            out = model(x, model.object_features(points, size))
-            errors[levels] = float(mpvpe_mm(vertices(out.reconstruction, size), target))
+    errors = {levels: reconstruct(*run)[0] for levels, run in trained.items()}
     assert errors[3] < errors[1] and errors[2] < errors[1], errors
 
 
 def test_same_seed_same_tokenizer():
-    a, x, points, size, *_ = train(3, steps=20)
+    a, samples, skin = train(3, steps=20)
     b, *_ = train(3, steps=20)
-    with torch.no_grad():
-        assert torch.equal(a(x, a.object_features(points, size)).tokens, b(x, b.object_features(points, size)).tokens)
+    assert torch.equal(reconstruct(a, samples, skin)[1].tokens, reconstruct(b, samples, skin)[1].tokens)
     assert all(torch.equal(p, q) for p, q in zip(a.state_dict().values(), b.state_dict().values()))
+
+
+def test_samples_of_catalogue_objects_are_relative_to_each_object():
+    R = rotations(3, seed=2).numpy()
+    grasps = []
+    for i, name in enumerate(("mug", "tomato_soup_can", "mug")):
+        pose = np.eye(4)
+        pose[:3, :3], pose[:3, 3] = R[i], [0.05 * i, -0.02, 0.1]
+        grasps.append((name, pose, np.full(22, 0.1 * i)))
+    samples = samples_of(grasps, points=500, seed=0)
+    assert samples.names == ("mug", "tomato_soup_can") and samples.objects.tolist() == [0, 1, 0]
+    assert samples.points.shape == (2, 500, 3)
+    for k, name in enumerate(samples.names):
+        obj = load_object(name)
+        lower, upper = obj.vertices.min(axis=0), obj.vertices.max(axis=0)
+        assert np.allclose(samples.centres[k], (lower + upper) / 2, atol=1e-6)
+        assert samples.sizes[k].item() == pytest.approx(np.linalg.norm(upper - lower) / 2, rel=1e-6)
+        # surface points inside the unit ball, reaching out to the box's faces
+        radius = torch.linalg.norm(samples.points[k], dim=-1)
+        assert radius.max() <= 1.0 + 1e-6 and radius.max() > 0.5
+    rotation, origin, joints = samples.poses(torch.arange(3))
+    assert torch.allclose(rotation, torch.as_tensor(R, dtype=torch.float32), atol=1e-5)
+    assert torch.allclose(origin[2], torch.tensor([0.1, -0.02, 0.1]), atol=1e-6)
+    assert torch.allclose(joints[:, 0], torch.tensor([0.0, 0.1, 0.2]))
+    with pytest.raises(ConfigError, match="no grasps"):
+        samples_of([])
