@@ -7,20 +7,15 @@ import torch
 
 from harness.errors import ConfigError
 from harness.semgrasp.predictors import PredictorConfig, make_predictor
+from harness.semgrasp.training import TrainingSettings, train_predictor
 
 CONFIG = PredictorConfig(codebook_sizes=(8, 8, 8), condition_dim=6, text_dim=12, width=32, layers=2, heads=2,
                          dropout=0.0)
 
 
 def train(name, text, condition, tokens, steps=300, seed=0):
-    torch.manual_seed(seed)
-    model = make_predictor(name, CONFIG)
-    optimiser = torch.optim.Adam(model.parameters(), lr=3e-3)
-    for _ in range(steps):
-        optimiser.zero_grad()
-        model.loss(text, condition, tokens).backward()
-        optimiser.step()
-    return model.eval()
+    return train_predictor(name, text, condition, tokens, CONFIG, TrainingSettings(steps, batch=len(tokens), lr=3e-3,
+                                                                                    seed=seed))[0]
 
 
 @pytest.fixture(scope="module")
@@ -79,3 +74,5 @@ def test_bad_settings_are_config_errors(mapping):
         model.sample(text, condition, temperature=-1.0)
     with pytest.raises(ConfigError, match="top_k"):
         model.sample(text, condition, top_k=0)
+    with pytest.raises(ConfigError, match="as many"):
+        train_predictor("classifier", text, condition[:3], torch.zeros(8, 3, dtype=torch.long), CONFIG)

@@ -1,6 +1,7 @@
-"""Training SemGrasp's tokenizer on hand grasps: the samples (object-relative grasp parameters and
-each object's surface points) and the loop, whose loss is on the skinned hand's vertices
-(:func:`~harness.semgrasp.tokenizer.reconstruction_mm2`) plus the quantisation terms.
+"""Training SemGrasp's parts: the tokenizer on hand grasps — the samples (object-relative grasp
+parameters and each object's surface points) and the loop, whose loss is on the skinned hand's
+vertices (:func:`~harness.semgrasp.tokenizer.reconstruction_mm2`) plus the quantisation terms —
+and a predictor on (instruction embedding, object condition) → tokens (cross-entropy).
 
 The skin is any function from poses to vertices, so that the loop runs on the harness's hand
 models (:func:`hand_skin`) and on a toy hand in the tests alike.
@@ -18,6 +19,7 @@ import trimesh
 from ..errors import ConfigError
 from ..hands.model import HandModel, HandPose
 from ..objects import load_object
+from .predictors import PredictorConfig, TokenClassifier, TokenTransformer, make_predictor
 from .tokenizer import GraspTokenizer, TokenizerConfig, grasp_parameters, pose_from_parameters, reconstruction_mm2
 
 #: rotation (B, 3, 3), origin (B, 3) m and joint values (B, dofs) → hand vertices (B, V, 3) m
@@ -135,4 +137,29 @@ def train_tokenizer(samples: GraspSamples, skin: Skin, config: TokenizerConfig =
     return model.eval(), losses
 
 
-__all__ = ["GraspSamples", "Skin", "TrainingSettings", "hand_skin", "samples_of", "surface_cloud", "train_tokenizer"]
+def train_predictor(name: str, text: torch.Tensor, condition: torch.Tensor, tokens: torch.Tensor,
+                    config: PredictorConfig = PredictorConfig(), settings: TrainingSettings = TrainingSettings()
+                    ) -> tuple[TokenClassifier | TokenTransformer, list[float]]:
+    """A predictor (``transformer`` or ``classifier``) trained on instruction embeddings (N, text_dim),
+    object conditions (N, condition_dim) and their tokens (N, levels); in eval mode, with its loss
+    at every step. With ``batch`` ≥ N every step sees all the samples."""
+    if not len(text) == len(condition) == len(tokens) or not len(tokens):
+        raise ConfigError("a predictor needs as many instructions, conditions and token sets, at least one")
+    torch.manual_seed(settings.seed)
+    model = make_predictor(name, config)
+    optimiser = torch.optim.Adam(model.parameters(), lr=settings.lr)
+    batches = torch.Generator().manual_seed(settings.seed)
+    whole = settings.batch >= len(tokens)
+    losses = []
+    for _ in range(settings.steps):
+        rows = slice(None) if whole else torch.randint(0, len(tokens), (settings.batch,), generator=batches)
+        loss = model.loss(text[rows], condition[rows], tokens[rows])
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+        losses.append(loss.item())
+    return model.eval(), losses
+
+
+__all__ = ["GraspSamples", "Skin", "TrainingSettings", "hand_skin", "samples_of", "surface_cloud", "train_predictor",
+           "train_tokenizer"]
