@@ -15,11 +15,10 @@ from harness.semgrasp.tokenizer import (
     TokenizerConfig,
     VectorQuantiser,
     grasp_parameters,
-    mpvpe_mm,
     pose_from_parameters,
 )
 from harness.objects import load_object
-from harness.semgrasp.training import GraspSamples, TrainingSettings, samples_of, train_tokenizer
+from harness.semgrasp.training import GraspSamples, TrainingSettings, reconstruction_error, samples_of, train_tokenizer
 
 SMALL = dict(codebook_sizes=(32, 32, 32), code_dim=16, hidden=64, object_features=32)
 
@@ -109,15 +108,6 @@ def train(levels, steps=400, seed=0):
     return model, samples, skin
 
 
-def reconstruct(model, samples, skin):
-    """MPVPE of a tokenizer on the samples, mm, and what it encodes them to."""
-    every = torch.arange(len(samples))
-    with torch.no_grad():
-        features = model.object_features(samples.points[samples.objects], samples.sizes[samples.objects])
-        out = model(samples.params, features)
-        return float(mpvpe_mm(skin(*samples.poses(every, out.reconstruction)), skin(*samples.poses(every)))), out, features
-
-
 @pytest.fixture(scope="module")
 def trained():
     """A tokenizer of each depth trained on the toy data (one torch thread: the batches are small
@@ -134,28 +124,29 @@ def trained():
 def test_tokens_decode_to_the_reconstruction_and_training_lowers_the_error(trained, levels):
     torch.manual_seed(1)
     samples, skin = toy_data()
-    before, _, _ = reconstruct(GraspTokenizer(TokenizerConfig(levels=levels, **SMALL)).eval(), samples, skin)
+    before, _ = reconstruction_error(GraspTokenizer(TokenizerConfig(levels=levels, **SMALL)).eval(), samples, skin)
     model, samples, skin = trained[levels]
-    after, out, features = reconstruct(model, samples, skin)
-    assert out.tokens.shape == (len(samples), levels) and out.tokens.dtype == torch.int64
+    after, tokens = reconstruction_error(model, samples, skin)
+    assert tokens.shape == (len(samples), levels) and tokens.dtype == torch.int64
     for i in range(levels):
-        assert 0 <= out.tokens[:, i].min() and out.tokens[:, i].max() < SMALL["codebook_sizes"][i]
+        assert 0 <= tokens[:, i].min() and tokens[:, i].max() < SMALL["codebook_sizes"][i]
         # not collapsed: at least the six orientations in ⟨o⟩, the four manners in ⟨m⟩
-        assert len(torch.unique(out.tokens[:, i])) >= (6, 4, 2)[i]
+        assert len(torch.unique(tokens[:, i])) >= (6, 4, 2)[i]
     with torch.no_grad():
-        assert torch.allclose(model.decode(out.tokens, features), out.reconstruction, atol=1e-5)
+        features = samples.features(model)
+        assert torch.allclose(model.decode(tokens, features), model(samples.params, features).reconstruction, atol=1e-5)
     assert after < 0.5 * before
 
 
 def test_more_tokens_reconstruct_better_on_the_toy_hand(trained):
-    errors = {levels: reconstruct(*run)[0] for levels, run in trained.items()}
+    errors = {levels: reconstruction_error(*run)[0] for levels, run in trained.items()}
     assert errors[3] < errors[1] and errors[2] < errors[1], errors
 
 
 def test_same_seed_same_tokenizer():
     a, samples, skin = train(3, steps=20)
     b, *_ = train(3, steps=20)
-    assert torch.equal(reconstruct(a, samples, skin)[1].tokens, reconstruct(b, samples, skin)[1].tokens)
+    assert torch.equal(reconstruction_error(a, samples, skin)[1], reconstruction_error(b, samples, skin)[1])
     assert all(torch.equal(p, q) for p, q in zip(a.state_dict().values(), b.state_dict().values()))
 
 

@@ -12,7 +12,7 @@ import sys
 
 from .. import __version__
 from ..errors import AdvGraspError
-from . import attack, catalog, data, demo, export, grasping, hands, report, run
+from . import attack, catalog, data, demo, export, grasping, hands, report, run, train
 
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
@@ -29,7 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="advgrasp", description="How robust are robotic grasps? Physics, generators, attacks.")
     parser.add_argument("--version", action="version", version=f"advgrasp {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for module in (catalog, grasping, attack, run, demo, report, export, hands, data):
+    for module in (catalog, grasping, attack, run, demo, report, export, hands, data, train):
         module.add_parsers(sub)
     return parser
 

@@ -20,7 +20,8 @@ from ..errors import ConfigError
 from ..hands.model import HandModel, HandPose
 from ..objects import load_object
 from .predictors import PredictorConfig, TokenClassifier, TokenTransformer, make_predictor
-from .tokenizer import GraspTokenizer, TokenizerConfig, grasp_parameters, pose_from_parameters, reconstruction_mm2
+from .tokenizer import (GraspTokenizer, TokenizerConfig, grasp_parameters, mpvpe_mm, pose_from_parameters,
+                        reconstruction_mm2)
 
 #: rotation (B, 3, 3), origin (B, 3) m and joint values (B, dofs) → hand vertices (B, V, 3) m
 Skin = Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
@@ -47,6 +48,14 @@ class GraspSamples:
 
     def __len__(self) -> int:
         return len(self.params)
+
+    def subset(self, rows: torch.Tensor) -> GraspSamples:
+        """The grasps ``rows`` (the objects' clouds kept whole)."""
+        return GraspSamples(self.params[rows], self.objects[rows], self.points, self.centres, self.sizes, self.names)
+
+    def features(self, model: GraspTokenizer) -> torch.Tensor:
+        """(N, object_features + 1) the tokenizer's features of each grasp's object."""
+        return model.object_features(self.points[self.objects], self.sizes[self.objects])
 
     def poses(self, rows: torch.Tensor, params: torch.Tensor | None = None
               ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -137,6 +146,14 @@ def train_tokenizer(samples: GraspSamples, skin: Skin, config: TokenizerConfig =
     return model.eval(), losses
 
 
+@torch.no_grad()
+def reconstruction_error(model: GraspTokenizer, samples: GraspSamples, skin: Skin) -> tuple[float, torch.Tensor]:
+    """MPVPE of the tokenizer's reconstruction of every sample, mm, and their tokens (N, levels)."""
+    every = torch.arange(len(samples))
+    out = model(samples.params, samples.features(model))
+    return float(mpvpe_mm(skin(*samples.poses(every, out.reconstruction)), skin(*samples.poses(every)))), out.tokens
+
+
 def train_predictor(name: str, text: torch.Tensor, condition: torch.Tensor, tokens: torch.Tensor,
                     config: PredictorConfig = PredictorConfig(), settings: TrainingSettings = TrainingSettings()
                     ) -> tuple[TokenClassifier | TokenTransformer, list[float]]:
@@ -161,5 +178,5 @@ def train_predictor(name: str, text: torch.Tensor, condition: torch.Tensor, toke
     return model.eval(), losses
 
 
-__all__ = ["GraspSamples", "Skin", "TrainingSettings", "hand_skin", "samples_of", "surface_cloud", "train_predictor",
-           "train_tokenizer"]
+__all__ = ["GraspSamples", "Skin", "TrainingSettings", "hand_skin", "reconstruction_error", "samples_of",
+           "surface_cloud", "train_predictor", "train_tokenizer"]

@@ -1,0 +1,70 @@
+"""SemGrasp trained end to end on a tiny real hand dataset: the checkpoint holds both predictors,
+the figures of the held-out split, and models that load back to the same tokens; the CLI's bad
+input is one line."""
+
+import pytest
+import torch
+
+from harness.cli.main import main
+from harness.dataset.hands import BuildConfig, build_dataset, load_dataset
+from harness.errors import ConfigError
+from harness.semgrasp.pipeline import SemGraspSettings, load_checkpoint, models_of, settings_of, train_semgrasp
+from harness.semgrasp.tokenizer import TokenizerConfig
+from harness.semgrasp.training import TrainingSettings, hand_skin, reconstruction_error, samples_of
+from harness.hands.backends import load_hand
+
+pytestmark = pytest.mark.slow
+
+QUICK = SemGraspSettings(tokenizer=TokenizerConfig(codebook_sizes=(8, 8, 8), code_dim=16, hidden=32, object_features=16),
+                         tokenizer_training=TrainingSettings(steps=15, batch=8), width=16, layers=1, heads=2,
+                         predictor_training=TrainingSettings(steps=15, batch=16), points=128)
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    out = tmp_path_factory.mktemp("hands")
+    build_dataset(["tomato_soup_can", "mustard_bottle"], out,
+                  BuildConfig(manners=("pinch",), regions=("side",), n=2, seed=1, held_out_objects=0.5))
+    return out
+
+
+def test_training_writes_a_checkpoint_with_both_predictors_and_the_held_out_figures(dataset, tmp_path):
+    report = train_semgrasp(dataset, tmp_path / "semgrasp.pt", QUICK)
+    data = load_dataset(dataset)
+    held_out = set(data.split.test_objects)
+    assert len(held_out) == 1
+    assert report["grasps"]["test"] == sum(r.object in held_out for r in data.records) > 0
+    assert report["tokenizer"]["mpvpe_mm_test"] > 0 and report["tokenizer"]["mpvpe_mm_train"] > 0
+    for name in ("transformer", "classifier"):
+        accuracy = report[name]["token_accuracy_test"]
+        assert set(accuracy) == {"token_0", "token_1", "token_2", "all"} and 0 <= accuracy["all"] <= 1
+    record = load_checkpoint(tmp_path / "semgrasp.pt")
+    assert record["report"] == report and record["dataset"]["split"] == data.split.to_json()
+    assert settings_of(record) == QUICK
+    tokenizer, predictors = models_of(record)
+    assert set(predictors) == {"transformer", "classifier"}
+    # the loaded tokenizer gives the held-out objects' grasps the error the report states
+    rows = [(r.object, r.pose, r.joints) for r in data.records if r.object in held_out]
+    error, _ = reconstruction_error(tokenizer, samples_of(rows, QUICK.points, QUICK.seed), hand_skin(load_hand()))
+    assert error == pytest.approx(report["tokenizer"]["mpvpe_mm_test"], rel=1e-5)
+
+    train_semgrasp(dataset, tmp_path / "again.pt", QUICK)  # same seed, same weights
+    again = load_checkpoint(tmp_path / "again.pt")
+    assert all(torch.equal(a, b) for a, b in zip(record["tokenizer"].values(), again["tokenizer"].values()))
+
+
+def test_bad_checkpoints_and_datasets_are_config_errors(tmp_path):
+    with pytest.raises(ConfigError, match="no such checkpoint"):
+        load_checkpoint(tmp_path / "none.pt")
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(ConfigError, match="not a readable SemGrasp checkpoint"):
+        load_checkpoint(tmp_path / "junk.pt")
+    with pytest.raises(ConfigError, match="predictors"):
+        SemGraspSettings(predictors=("gpt",))
+
+
+def test_train_cli_bad_input_is_one_line(tmp_path, capsys):
+    assert main(["train", "semgrasp", str(tmp_path / "nothing"), "-o", str(tmp_path / "x.pt")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("advgrasp: error:")
+    assert not (tmp_path / "x.pt").exists()
