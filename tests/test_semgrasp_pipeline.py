@@ -1,6 +1,7 @@
 """SemGrasp trained end to end on a tiny real hand dataset: the checkpoint holds both predictors,
-the figures of the held-out split, and models that load back to the same tokens; the CLI's bad
-input is one line."""
+the figures of the held-out split, and models that load back to the same tokens; the ``semgrasp``
+generator samples hand grasps from it for an instruction; bad input is one line or a ConfigError.
+(The models are trained for a few steps: these tests check the plumbing, not the grasps' quality.)"""
 
 import pytest
 import torch
@@ -11,7 +12,9 @@ from harness.errors import ConfigError
 from harness.semgrasp.pipeline import SemGraspSettings, load_checkpoint, models_of, settings_of, train_semgrasp
 from harness.semgrasp.tokenizer import TokenizerConfig
 from harness.semgrasp.training import TrainingSettings, hand_skin, reconstruction_error, samples_of
+from harness.generation import make_generator
 from harness.hands.backends import load_hand
+from harness.objects import load_object
 
 pytestmark = pytest.mark.slow
 
@@ -28,8 +31,14 @@ def dataset(tmp_path_factory):
     return out
 
 
-def test_training_writes_a_checkpoint_with_both_predictors_and_the_held_out_figures(dataset, tmp_path):
-    report = train_semgrasp(dataset, tmp_path / "semgrasp.pt", QUICK)
+@pytest.fixture(scope="module")
+def trained(dataset, tmp_path_factory):
+    path = tmp_path_factory.mktemp("model") / "semgrasp.pt"
+    return path, train_semgrasp(dataset, path, QUICK)
+
+
+def test_training_writes_a_checkpoint_with_both_predictors_and_the_held_out_figures(dataset, trained, tmp_path):
+    path, report = trained
     data = load_dataset(dataset)
     held_out = set(data.split.test_objects)
     assert len(held_out) == 1
@@ -38,7 +47,7 @@ def test_training_writes_a_checkpoint_with_both_predictors_and_the_held_out_figu
     for name in ("transformer", "classifier"):
         accuracy = report[name]["token_accuracy_test"]
         assert set(accuracy) == {"token_0", "token_1", "token_2", "all"} and 0 <= accuracy["all"] <= 1
-    record = load_checkpoint(tmp_path / "semgrasp.pt")
+    record = load_checkpoint(path)
     assert record["report"] == report and record["dataset"]["split"] == data.split.to_json()
     assert settings_of(record) == QUICK
     tokenizer, predictors = models_of(record)
@@ -68,3 +77,30 @@ def test_train_cli_bad_input_is_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("advgrasp: error:")
     assert not (tmp_path / "x.pt").exists()
+
+
+def test_the_semgrasp_generator_samples_hand_grasps_for_an_instruction(trained):
+    path, _ = trained
+    obj = load_object("tomato_soup_can")
+    instruction = "pinch the side of the can with thumb and index finger"
+    generator = make_generator("semgrasp", checkpoint=str(path), refine_steps=5)
+    grasps = generator.generate(obj, 3, 0, instruction=instruction)
+    assert 1 <= len(grasps) <= 3 and grasps.meta["manner"] == "pinch"
+    assert grasps.meta["drawn"] == 6 and len(grasps.meta["tokens"][0]) == 3
+    for g in grasps.grasps:
+        assert g.gripper == "human-hand" and g.instruction == instruction and g.contacts is not None
+        assert g.joints.shape == (22,) and g.hand["caption"]
+    again = make_generator("semgrasp", checkpoint=str(path), refine_steps=5).generate(obj, 3, 0, instruction=instruction)
+    assert [g.pose.tolist() for g in again.grasps] == [g.pose.tolist() for g in grasps.grasps]
+    with pytest.raises(ConfigError, match="instruction"):
+        generator.generate(obj, 3, 0)
+    with pytest.raises(ConfigError, match="no 'gpt' predictor"):
+        make_generator("semgrasp", checkpoint=str(path), predictor="gpt")
+
+
+def test_the_semgrasp_generator_without_a_checkpoint_says_how_to_train_one(monkeypatch, tmp_path):
+    monkeypatch.delenv("ADVGRASP_SEMGRASP_CHECKPOINT", raising=False)
+    with pytest.raises(ConfigError, match="advgrasp train semgrasp"):
+        make_generator("semgrasp")
+    with pytest.raises(ConfigError, match="no such checkpoint"):
+        make_generator("semgrasp", checkpoint=str(tmp_path / "none.pt"))
