@@ -29,6 +29,7 @@ import torch
 from harness.errors import ConfigError
 from harness.generation import settings_from
 from harness.grasps import GraspSet
+from harness.hands.backends import load_hand
 from harness.hands.field import object_field
 from harness.hands.grasps import hand_grasp
 from harness.hands.manners import manner as manner_named
@@ -40,7 +41,6 @@ from harness.semantics.alignment import embedding
 from harness.semgrasp.pipeline import load_checkpoint, models_of, settings_of
 from harness.semgrasp.tokenizer import pose_from_parameters
 from harness.semgrasp.training import surface_cloud
-from harness.hands.backends import load_hand
 
 from .hand_optim import parse_instruction
 
@@ -70,8 +70,14 @@ class SemGraspGeneratorSettings:
             raise ConfigError("semgrasp needs oversample ≥ 1 and refine_steps ≥ 0")
 
 
-@lru_cache(maxsize=4)
 def _models(path: str):
+    """A checkpoint's models, read once per file version (a retrained file is read again)."""
+    stat = Path(path).stat() if Path(path).is_file() else None
+    return _read_models(path, stat.st_mtime_ns if stat else None, stat.st_size if stat else None)
+
+
+@lru_cache(maxsize=4)
+def _read_models(path: str, mtime_ns: int | None, size: int | None):
     record = load_checkpoint(path)
     tokenizer, predictors = models_of(record)
     digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]

@@ -60,6 +60,11 @@ def test_training_writes_a_checkpoint_with_both_predictors_and_the_held_out_figu
     train_semgrasp(dataset, tmp_path / "again.pt", QUICK)  # same seed, same weights
     again = load_checkpoint(tmp_path / "again.pt")
     assert all(torch.equal(a, b) for a, b in zip(record["tokenizer"].values(), again["tokenizer"].values()))
+    # an existing checkpoint is kept unless asked to replace it
+    before = (tmp_path / "again.pt").read_bytes()
+    with pytest.raises(ConfigError, match="exists"):
+        train_semgrasp(dataset, tmp_path / "again.pt", QUICK)
+    assert (tmp_path / "again.pt").read_bytes() == before
 
 
 def test_bad_checkpoints_and_datasets_are_config_errors(tmp_path):

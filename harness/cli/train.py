@@ -23,6 +23,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--tokenizer-steps", type=int, default=2000, metavar="N", help="default 2000")
     s.add_argument("--predictor-steps", type=int, default=2000, metavar="N", help="default 2000")
     s.add_argument("--seed", type=int, default=0, metavar="S", help="random seed (default 0)")
+    s.add_argument("--overwrite", action="store_true", help="replace an existing checkpoint")
     s.set_defaults(run=run_semgrasp)
 
 
@@ -35,7 +36,7 @@ def run_semgrasp(args: argparse.Namespace) -> int:
     settings = replace(base, seed=args.seed,
                        tokenizer_training=replace(base.tokenizer_training, steps=args.tokenizer_steps, seed=args.seed),
                        predictor_training=replace(base.predictor_training, steps=args.predictor_steps, seed=args.seed))
-    report = train_semgrasp(args.dataset, args.output, settings, say=print)
+    report = train_semgrasp(args.dataset, args.output, settings, say=print, overwrite=args.overwrite)
     print(json.dumps(report, indent=2))
     print(f"wrote {args.output}")
     return 0

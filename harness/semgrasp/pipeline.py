@@ -72,8 +72,11 @@ class SemGraspSettings:
 
 
 def train_semgrasp(dataset_dir: str | Path, checkpoint: str | Path, settings: SemGraspSettings = SemGraspSettings(),
-                   say: Callable[[str], None] = lambda line: None) -> dict:
-    """Train (module docstring), write the checkpoint and return its report."""
+                   say: Callable[[str], None] = lambda line: None, overwrite: bool = False) -> dict:
+    """Train (module docstring), write the checkpoint and return its report. An existing
+    checkpoint is replaced only with ``overwrite`` (checked before any training)."""
+    if Path(checkpoint).exists() and not overwrite:
+        raise ConfigError(f"{checkpoint} exists; choose another file or pass --overwrite to replace it")
     data = load_dataset(dataset_dir)
     split = data.split
     records = data.records
