@@ -13,7 +13,11 @@
   of d is below 1, and for these lattices ‖∂d/∂x_a‖ ≤ max|Δ_a c| / cell_a — or checked triangle
   against triangle (:class:`SelfIntersectionCheck`) among the faces close enough to meet, and
   halved until it passes (attacks.recipe). The original must itself be free of
-  self-intersection (repaired meshes are).
+  self-intersection (repaired meshes are). Faces of the original that already touch without
+  sharing a vertex — seams where a handle meets a body, T-junctions — are left out of the
+  check: the field maps such a seam onto itself, but the faces are flat between their vertices,
+  so they may cross there by the field's curvature times a face's size squared (about 0.1 µm on
+  the mug), which neither the certificate nor any deformation short of none can rule out.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import trimesh
 from scipy.spatial import cKDTree
 
 from harness.errors import ConfigError
@@ -57,11 +62,16 @@ class Budget:
             )
 
 
+#: faces of the original closer than this without sharing a vertex already touch (a seam), m
+TOUCHING_M = 1e-6
+
+
 class SelfIntersectionCheck:
     """Triangle–triangle tests among face pairs that could meet under a bounded deformation.
 
     Faces farther apart than twice the budget (plus their sizes) cannot touch when no vertex
-    moves more than the budget; faces that share a vertex are left out (they meet there).
+    moves more than the budget; faces that share a vertex are left out (they meet there), and so
+    are faces that already touch in the original (module docstring; ``touching`` counts them).
     """
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray, max_disp_m: float):
@@ -75,7 +85,14 @@ class SelfIntersectionCheck:
             shares = (a[:, :, None] == b[:, None, :]).any(axis=(1, 2))
             gap = np.linalg.norm(centre[pairs[:, 0]] - centre[pairs[:, 1]], axis=1)
             pairs = pairs[~shares & (gap <= 2 * max_disp_m + reach[pairs[:, 0]] + reach[pairs[:, 1]])]
-        self.pairs = pairs.reshape(-1, 2)
+        pairs = pairs.reshape(-1, 2)
+        # only faces whose bounding spheres overlap can touch
+        near = np.flatnonzero(np.linalg.norm(centre[pairs[:, 0]] - centre[pairs[:, 1]], axis=1)
+                              <= reach[pairs[:, 0]] + reach[pairs[:, 1]] + TOUCHING_M)
+        touching = np.zeros(len(pairs), dtype=bool)
+        touching[near] = _touching(tri[pairs[near, 0]], tri[pairs[near, 1]])
+        self.touching = int(touching.sum())
+        self.pairs = pairs[~touching]
 
     def count(self, vertices: np.ndarray) -> int:
         """How many of the candidate face pairs intersect in ``vertices``."""
@@ -87,6 +104,17 @@ class SelfIntersectionCheck:
             chunk = self.pairs[start:start + 200_000]
             hits += int(triangles_intersect(tri[chunk[:, 0]], tri[chunk[:, 1]]).sum())
         return hits
+
+
+def _touching(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Whether a vertex of a[i] lies within TOUCHING_M of triangle b[i] or one of b[i]'s within
+    TOUCHING_M of a[i] (each (n, 3, 3))."""
+    out = np.zeros(len(a), dtype=bool)
+    for points, triangles in ((a, b), (b, a)):
+        for k in range(3):
+            closest = trimesh.triangles.closest_point(triangles, points[:, k])
+            out |= np.linalg.norm(closest - points[:, k], axis=1) <= TOUCHING_M
+    return out
 
 
 def triangles_intersect(a: np.ndarray, b: np.ndarray) -> np.ndarray:
