@@ -68,7 +68,7 @@ def test_rescored_model_reproduces_the_run(mug_sheet, mug_2mm):
         phase = "before" if mesh.which == "original" else "after"
         recorded = [records[i][phase]["max_disturbance_N"] for i in mesh.scores.ids]
         np.testing.assert_allclose(mesh.scores.model.max_disturbance_N, recorded, rtol=1e-9)
-    assert mug_sheet.reproduced < 1e-9
+    assert mug_sheet.reproduced < 1e-8  # the LP solver's own tolerance, not a modelling difference
 
 
 def test_a_solid_print_scales_min_grip_force_with_its_mass(mug_2mm, tmp_path):

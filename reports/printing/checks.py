@@ -56,12 +56,19 @@ class WallThickness:
     missed: int
 
 
+#: what manifold3d raises for a mesh it refuses (from version 4; none before)
+MANIFOLD_ERROR = getattr(manifold3d, "ManifoldError", ())
+
+
 def closed_manifold(vertices: np.ndarray, faces: np.ndarray) -> Check:
     """manifold3d accepts the mesh (every edge shared by two faces, consistently oriented) and
     the enclosed volume is positive (outward winding)."""
     mesh = manifold3d.Mesh64(vert_properties=np.ascontiguousarray(vertices, dtype=np.float64),
                              tri_verts=np.ascontiguousarray(faces, dtype=np.uint64))
-    solid = manifold3d.Manifold(mesh)
+    try:
+        solid = manifold3d.Manifold(mesh)
+    except MANIFOLD_ERROR as err:  # manifold3d ≥ 4 raises where earlier versions set a status
+        return Check("closed_manifold", False, f"manifold3d refuses the mesh: {err}")
     status = solid.status()
     if status != manifold3d.Error.NoError:
         return Check("closed_manifold", False, f"manifold3d refuses the mesh: {status.name}")
