@@ -281,7 +281,8 @@ class AdvGrasp:
                 "per_evaluation_ms": 1e3 * search_s / max(problem.evaluations, 1),
                 "breakdown_s": dict(problem.timings),
             })
-        return record
+        # the record as results.json holds it (an infinite MinGF is null), as a finished run returns it
+        return json_safe(record)
 
     def _record_start(self, obj, grasps, seed, generator, objective, fingerprint, f_max_N, semantic) -> dict:
         config = self.config
