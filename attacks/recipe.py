@@ -281,8 +281,7 @@ class AdvGrasp:
                 "per_evaluation_ms": 1e3 * search_s / max(problem.evaluations, 1),
                 "breakdown_s": dict(problem.timings),
             })
-        # the record as results.json holds it (an infinite MinGF is null), as a finished run returns it
-        return json_safe(record)
+        return record
 
     def _record_start(self, obj, grasps, seed, generator, objective, fingerprint, f_max_N, semantic) -> dict:
         config = self.config

@@ -12,6 +12,7 @@ from attacks.constraints import Budget, SelfIntersectionCheck
 from attacks.recipe import AdvGrasp, AttackConfig, GeneratorSpec
 from harness.errors import ConfigError
 from harness.generation import make_generator
+from harness.io import json_safe
 from harness.grasps import Contacts, GraspSet, save_grasps
 from harness.objects import load_object
 from harness.physics import METRIC_NAMES
@@ -116,7 +117,8 @@ def test_a_finished_run_is_not_redone_and_another_configuration_is_refused(mug, 
     obj, grasps = mug
     first = attack(obj, grasps, tmp_path / "run")
     assert attack(obj, grasps, tmp_path / "run") == json.loads((tmp_path / "run" / "results.json").read_text())
-    assert first["summary"] == json.loads((tmp_path / "run" / "results.json").read_text())["summary"]
+    # the first run returns its record before JSON encoding (an infinite MinGF is inf, null in the file)
+    assert json_safe(first["summary"]) == json.loads((tmp_path / "run" / "results.json").read_text())["summary"]
     with pytest.raises(ConfigError, match="another configuration"):
         attack(obj, grasps, tmp_path / "run", iterations=61)
 
