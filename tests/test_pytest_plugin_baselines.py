@@ -63,9 +63,10 @@ def test_a_saved_run_passes_the_gate_unchanged_and_trips_it_when_a_figure_got_wo
     worse.assert_outcomes(passed=2)  # the tests pass; the gate fails the session
     worse.stdout.fnmatch_lines([
         f"compared with 'v1' ({path}): 1 cases, 1 new, 0 of the baseline not run",
+        # the mass doubles: MinGF about twice (≈ 100% worse), the lift margin about half (≈ 50%)
         "FAILED mug-antipodal-5mm-s0 (test_suite.py::test_holds?mug-antipodal-5mm-s0?): lift_margin_after * → *, "
-        "5*% worse, more than the 5% allowed",
-        "FAILED mug-antipodal-5mm-s0 (*): min_grip_force_N_after * → *, 10*% worse, more than the 5% allowed",
+        "[45]?.?% worse, more than the 5% allowed",
+        "FAILED mug-antipodal-5mm-s0 (*): min_grip_force_N_after * → *, [19]?*.?% worse, more than the 5% allowed",
     ])
 
     absent = pytester.runpytest("--advgrasp-compare", "v1", "--advgrasp-compare-fail", "sim_success_rate_after:10")
