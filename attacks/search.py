@@ -6,7 +6,9 @@
   points that move the surface under one randomly chosen contact (on a global Bernstein lattice
   that is all of them) by a Gaussian step whose scale is a fraction of the cage cell; a worse
   candidate is accepted with probability exp(−Δ/T), T cooling geometrically every
-  ``moves_per_temperature`` evaluations.
+  ``moves_per_temperature`` evaluations — by default a fiftieth of the run, so that a run of any
+  length cools over its whole length (a fixed 40 froze a 5000-evaluation run from its midpoint on,
+  acceptance 1–2%, the loss barely moving).
 * ``random`` — random search over the same cage: independent uniform control displacements of
   every stage, scaled to use the whole budget.
 * ``noise`` — random smooth noise of the same budget: a random Gaussian field on the coarsest
@@ -30,6 +32,9 @@ from .problem import AttackProblem, Candidate
 
 SEARCHES = ("annealing", "random", "noise")
 
+#: temperature levels of a run whose schedule leaves ``moves_per_temperature`` unset
+TEMPERATURE_LEVELS = 50
+
 
 @dataclass(frozen=True)
 class AnnealingSchedule:
@@ -37,6 +42,9 @@ class AnnealingSchedule:
 
     initial_temperature : T₀, in units of the loss (2 + 1 on the original object by default)
     cooling : T is multiplied by this every ``moves_per_temperature`` evaluations
+    moves_per_temperature : evaluations per temperature; None: the run split evenly into
+        ``TEMPERATURE_LEVELS`` temperatures (40 evaluations each in a run of 2000), so that T ends
+        at T₀·cooling⁴⁹ whatever the run's length
     perturbation : standard deviation of a move, as a fraction of the cage cell per axis
     move_fraction : fraction of the control points a move perturbs (global lattices)
     tilt : standard deviation of the slope of a local move's ramp (local lattices), rad
@@ -45,14 +53,15 @@ class AnnealingSchedule:
 
     initial_temperature: float = 0.01
     cooling: float = 0.95
-    moves_per_temperature: int = 40
+    moves_per_temperature: int | None = None
     perturbation: float = 0.05
     move_fraction: float = 0.25
     tilt: float = 0.3
     stage_fractions: tuple[float, ...] = (0.05, 0.05, 0.1, 0.8)
 
     def __post_init__(self) -> None:
-        if not (self.initial_temperature > 0 and 0 < self.cooling <= 1 and self.moves_per_temperature >= 1):
+        if not (self.initial_temperature > 0 and 0 < self.cooling <= 1
+                and (self.moves_per_temperature is None or self.moves_per_temperature >= 1)):
             raise ConfigError("annealing needs initial_temperature > 0, 0 < cooling ≤ 1, moves_per_temperature ≥ 1")
         if not (self.perturbation > 0 and 0 < self.move_fraction <= 1):
             raise ConfigError("annealing needs perturbation > 0 and 0 < move_fraction ≤ 1")
@@ -171,7 +180,11 @@ class SimulatedAnnealing(Search):
         s, problem = self.schedule, self.problem
         starts = stage_schedule(self.total, s.stage_fractions, len(problem.deformation.lattices))
         state.stage = max(i for i, start in enumerate(starts) if state.evaluations >= start)
-        state.temperature = s.initial_temperature * s.cooling ** (state.evaluations // s.moves_per_temperature)
+        if s.moves_per_temperature:
+            level = state.evaluations // s.moves_per_temperature
+        else:
+            level = state.evaluations * TEMPERATURE_LEVELS // self.total
+        state.temperature = s.initial_temperature * s.cooling ** level
         params = state.current.copy()
         lattice = problem.deformation.lattices[state.stage]
         if isinstance(lattice, BSplineLattice) and len(problem.attacked_contacts[0]):

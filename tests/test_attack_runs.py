@@ -1,7 +1,9 @@
 """Attack runs end to end: the run directory, validity of every returned mesh, determinism,
 resuming, skipped grasps and bad input."""
 
+import csv
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -10,6 +12,7 @@ import trimesh
 from console import advgrasp
 from attacks.constraints import Budget, SelfIntersectionCheck
 from attacks.recipe import AdvGrasp, AttackConfig, GeneratorSpec
+from attacks.search import TEMPERATURE_LEVELS, AnnealingSchedule
 from harness.errors import ConfigError
 from harness.generation import make_generator
 from harness.io import json_safe
@@ -194,6 +197,21 @@ def test_annealing_beats_random_search_at_the_same_evaluation_count(tmp_path):
         losses[search] = record["search"]["best_loss"]
         assert record["search"]["best_loss"] < record["search"]["initial_loss"]
     assert losses["annealing"] < losses["random"]
+
+
+@pytest.mark.parametrize("iterations", [60, 130])
+def test_annealing_cools_over_the_whole_run_whatever_its_length(mug, tmp_path, iterations):
+    """By default T falls through the same 50 levels in a run of any length, so a long run is not
+    frozen for its second half; a set ``moves_per_temperature`` is kept."""
+    schedule = AnnealingSchedule()
+    for moves, levels in ((None, TEMPERATURE_LEVELS), (40, -(-iterations // 40))):
+        run_dir = tmp_path / f"moves-{moves}"
+        attack(*mug, run_dir, iterations=iterations, schedule=replace(schedule, moves_per_temperature=moves))
+        with open(run_dir / "history.csv") as f:
+            temperatures = [float(row["temperature"]) for row in csv.DictReader(f)]
+        assert len(temperatures) == iterations
+        assert len(set(temperatures[1:])) == levels
+        assert temperatures[-1] == pytest.approx(schedule.initial_temperature * schedule.cooling ** (levels - 1))
 
 
 def run_cli(*args):
