@@ -52,8 +52,14 @@ def main(argv=None) -> None:
     elapsed = time.perf_counter() - start
     s = record["summary"]
     print(f"full attack, {args.iterations} evaluations: {elapsed:.1f} s "
-          f"({1e3 * elapsed / args.iterations:.1f} ms per evaluation); MinGF ×{s['min_grip_force_N_median_ratio']:.2f}, "
-          f"MaxED ×{s['max_disturbance_N_median_ratio']:.2f} (medians)")
+          f"({1e3 * elapsed / args.iterations:.1f} ms per evaluation); MinGF ×{_ratio(s, 'min_grip_force_N')}, "
+          f"MaxED ×{_ratio(s, 'max_disturbance_N')} (medians)")
+
+
+def _ratio(summary: dict, metric: str) -> str:
+    """A summary's median ratio; None when no attacked grasp had a ratio (every before was 0)."""
+    value = summary.get(f"{metric}_median_ratio")
+    return "undefined" if value is None else f"{value:.2f}"
 
 
 if __name__ == "__main__":
