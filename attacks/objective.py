@@ -10,9 +10,10 @@ recomputed from the deformed volume (metrics.md §1: density kept unless told ot
 Loss (the attacker minimises it; 2 + 1 on the original object with the default weights — the
 lift term weighs double because MinGF is the harder of the two to move)::
 
-    w_lift · A(MinGF₀ / MinGF) + w_stab · A(MaxED / MaxED₀) + w_smooth · E_lap / budget²
+    w_lift · A(max(MinGF₀ / MinGF, f_lift)) + w_stab · A(max(MaxED / MaxED₀, f_stab)) + w_smooth · E_lap / budget²
 
-A is the mean or the worst case (max) over the attacked grasps; a grasp that no longer holds
+A is the mean or the worst case (max) over the attacked grasps; the floors f (default 0) make a
+margin: a grasp past MinGF ×1/f_lift earns no more lift; a grasp that no longer holds
 the object has MinGF = inf (ratio 0) and MaxED = 0. With ``lift_metric="max_lift_mass_kg"`` the
 lift ratio is MaxLM / MaxLM₀, with ``stability_metric="epsilon"`` the stability ratio ε / ε₀.
 
@@ -59,6 +60,10 @@ class ObjectiveSettings:
     """What the attack aims at.
 
     lift_weight, stability_weight, smoothness_weight : weights of the three terms
+    lift_floor, stability_floor : each grasp's lift and stability ratios (1 on the original object)
+        count in the loss no lower than these: a grasp pushed past its floor earns nothing more on
+        that term, so the search spends its evaluations on the other term and on the grasps that
+        still resist (a margin, as in C&W-style attacks; 0: no floor)
     aggregate : ``mean`` or ``worst`` (the most robust grasp) over the attacked grasps
     lift_metric : ``min_grip_force_N`` (raise it), ``lift_margin`` (push it below 1) or
         ``max_lift_mass_kg`` (lower it)
@@ -71,6 +76,8 @@ class ObjectiveSettings:
     lift_weight: float = 2.0
     stability_weight: float = 1.0
     smoothness_weight: float = 0.1
+    lift_floor: float = 0.0
+    stability_floor: float = 0.0
     aggregate: str = "mean"
     lift_metric: str = "min_grip_force_N"
     stability_metric: str = "max_disturbance_N"
@@ -87,6 +94,8 @@ class ObjectiveSettings:
             raise ConfigError(f"stability_metric must be one of {STABILITY_METRICS}, not {self.stability_metric!r}")
         if self.keep not in ("density", "mass"):
             raise ConfigError(f"keep must be 'density' or 'mass', not {self.keep!r}")
+        if not (0 <= self.lift_floor < 1 and 0 <= self.stability_floor < 1):
+            raise ConfigError("the lift and stability floors are ratios in [0, 1)")
         weights = (self.lift_weight, self.stability_weight, self.smoothness_weight)
         if any(w < 0 for w in weights) or self.lift_weight + self.stability_weight == 0:
             raise ConfigError("objective weights must be ≥ 0 with a positive lift or stability weight")
@@ -97,7 +106,8 @@ class ObjectiveValue:
     """One evaluation of the objective.
 
     loss : the scalar the search minimises
-    lift_ratio, stability_ratio : (g,) per attacked grasp (1 on the original object)
+    lift_ratio, stability_ratio : (g,) per attacked grasp (1 on the original object), no lower than
+        the settings' floors
     lift_term, stability_term, smoothness_term : the weighted terms of the loss
     laplacian_energy : mean squared uniform Laplacian of the displacement field, m²
     """
@@ -301,8 +311,8 @@ class AttackObjective:
         lift, stability = self._attack_metrics(deformed, contacts)
         self.timings["contacts_s"] += t1 - t0
         self.timings["physics_s"] += time.perf_counter() - t1
-        lift_ratio = self._lift_ratio(lift)
-        stability_ratio = stability / self.stability_before
+        lift_ratio = np.maximum(self._lift_ratio(lift), s.lift_floor)
+        stability_ratio = np.maximum(stability / self.stability_before, s.stability_floor)
         aggregate = np.mean if s.aggregate == "mean" else np.max
         energy = self.laplacian_energy(deformed.vertices)
         lift_term = s.lift_weight * float(aggregate(lift_ratio))

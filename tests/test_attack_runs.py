@@ -187,6 +187,28 @@ def test_the_lift_margin_objective_is_a_log_hinge_at_one(mug):
     assert original.lift_ratio == pytest.approx(np.ones(len(before))) and original.loss == pytest.approx(3.0)
 
 
+def test_floors_stop_a_grasp_earning_past_its_margin(mug):
+    """A floored ratio counts as the floor, the rest as they are; the floors are ratios in [0, 1)."""
+    from attacks.objective import AttackObjective, ObjectiveSettings
+
+    obj, grasps = mug
+    v = obj.vertices
+    bent = obj.vertices + 0.002 * np.sin(v[:, [1, 2, 0]] / 0.02)  # a smooth 2 mm ripple
+    raw = AttackObjective(obj, grasps, ObjectiveSettings(), 0.002)
+    value = raw.evaluate(raw.deformed(bent))
+    floors = float(np.median(value.lift_ratio)), float(np.median(value.stability_ratio))
+    floored = AttackObjective(obj, grasps, ObjectiveSettings(lift_floor=floors[0], stability_floor=floors[1]), 0.002)
+    clipped = floored.evaluate(floored.deformed(bent))
+    assert clipped.lift_ratio == pytest.approx(np.maximum(value.lift_ratio, floors[0]))
+    assert clipped.stability_ratio == pytest.approx(np.maximum(value.stability_ratio, floors[1]))
+    assert clipped.loss > value.loss  # some ratios lay below their floors
+    assert clipped.loss == pytest.approx(2 * clipped.lift_ratio.mean() + clipped.stability_ratio.mean()
+                                         + clipped.smoothness_term)
+    for bad in ({"lift_floor": 1.0}, {"stability_floor": -0.1}):
+        with pytest.raises(ConfigError, match="floors"):
+            ObjectiveSettings(**bad)
+
+
 @pytest.mark.slow
 def test_annealing_beats_random_search_at_the_same_evaluation_count(tmp_path):
     obj = load_object("tomato_soup_can")

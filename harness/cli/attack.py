@@ -49,6 +49,11 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
                    default="min_grip_force_N",
                    help="the lift goal: raise MinGF (default), push the lift margin below 1 (a hinge: the "
                         "grasps that can no longer be lifted count as done), or lower MaxLM")
+    g.add_argument("--lift-floor", type=float, default=0.0, metavar="R",
+                   help="count each grasp's lift ratio (MinGF₀/MinGF) no lower than R: past MinGF ×1/R a grasp "
+                        "earns nothing more and the search turns to the rest (default 0: no floor)")
+    g.add_argument("--stability-floor", type=float, default=0.0, metavar="R",
+                   help="the same for the stability ratio (MaxED/MaxED₀; default 0: no floor)")
     g.add_argument("--stages", metavar="SPEC,...",
                    help="lattice stages, coarse to fine (default bernstein:2,bernstein:3,bernstein:5,bspline:0.005)")
     g.add_argument("--no-register", action="store_true",
@@ -75,6 +80,7 @@ def run_attack(args: argparse.Namespace) -> int:
         settings["gripper"] = args.gripper
     obj = load_object_from(args)
     objective = ObjectiveSettings(aggregate=args.aggregate, lift_metric=args.lift_metric, cone_edges=args.cone_edges,
+                                  lift_floor=args.lift_floor, stability_floor=args.stability_floor,
                                   **OBJECTIVES[args.objective])
     stages = {"stages": tuple(s.strip() for s in args.stages.split(","))} if args.stages else {}
     config = AttackConfig(budget=Budget(args.budget_m, args.volume_bound), iterations=args.iterations,
