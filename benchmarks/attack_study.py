@@ -7,6 +7,8 @@ and writes every run directory under --out. Run from the repository root:
     python benchmarks/attack_study.py --jobs 2
     python benchmarks/attack_study.py --jobs 2 --budgets 0.005 --iterations 5000 --lift-metric lift_margin \
         --out benchmarks/results/attack_study_5mm_lift_margin
+    python benchmarks/attack_study.py --jobs 2 --budgets 0.002 --iterations 5000 --lift-floor 0.5 \
+        --out benchmarks/results/attack_study_2mm_floor
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ SEARCHES = ("annealing", "random", "noise")
 
 
 def one_run(job: tuple) -> dict:
-    name, budget, search, iterations, n, seed, out, lift_metric = job
+    name, budget, search, iterations, n, seed, out, lift_metric, lift_floor = job
     from attacks.constraints import Budget
     from attacks.objective import ObjectiveSettings
     from attacks.recipe import AdvGrasp, AttackConfig, GeneratorSpec
@@ -34,7 +36,7 @@ def one_run(job: tuple) -> dict:
     obj = load_object(name)
     grasps = make_generator("antipodal").generate(obj, n, seed).grasps
     config = AttackConfig(budget=Budget(budget), iterations=iterations, search=search, replan=False,
-                          objective=ObjectiveSettings(lift_metric=lift_metric))
+                          objective=ObjectiveSettings(lift_metric=lift_metric, lift_floor=lift_floor))
     run_dir = Path(out) / f"{name}-{budget * 1e3:g}mm-{search}-s{seed}"
     AdvGrasp(config).run(obj, grasps, seed, run_dir, GeneratorSpec("antipodal", {}, n, seed))
     return {"object": name, "budget_mm": budget * 1e3, "search": search, **row_of(run_dir)}
@@ -81,10 +83,12 @@ def main(argv=None) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--lift-metric", default="min_grip_force_N",
                         help="the objective's lift goal (attacks.objective.LIFT_METRICS; lift_margin: the hinge at 1)")
+    parser.add_argument("--lift-floor", type=float, default=0.0,
+                        help="the objective's lift floor (MinGF ×1/floor is enough; 0: none)")
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--out", default="benchmarks/results/attack_study")
     args = parser.parse_args(argv)
-    jobs = [(o, b, s, args.iterations, args.n, args.seed, args.out, args.lift_metric)
+    jobs = [(o, b, s, args.iterations, args.n, args.seed, args.out, args.lift_metric, args.lift_floor)
             for o in args.objects for b in args.budgets for s in args.searches]
     with multiprocessing.get_context("spawn").Pool(args.jobs) as pool:
         rows = pool.map(one_run, jobs, chunksize=1)

@@ -10,8 +10,9 @@ closest surface points. The manner is the instruction's (a pinch when it names n
 returned in the order drawn, those without any contact left out (counted in ``meta``).
 
 Settings (``--set KEY=VALUE``): ``checkpoint`` (a file written by ``advgrasp train semgrasp``;
-default ``$ADVGRASP_SEMGRASP_CHECKPOINT``), ``predictor`` (transformer or classifier; default the
-checkpoint's first), ``temperature``, ``top_k``, ``oversample`` (token sets drawn per grasp asked),
+default ``$ADVGRASP_SEMGRASP_CHECKPOINT``, else the checkpoint shipped in the package: its data,
+command and figures are in ``harness/data/semgrasp/README.md``), ``predictor`` (transformer or
+classifier; default the checkpoint's first), ``temperature``, ``top_k``, ``oversample`` (token sets drawn per grasp asked),
 ``refine_steps`` (0: the decoded hands as they are).
 """
 
@@ -21,6 +22,7 @@ import hashlib
 import os
 from dataclasses import asdict, dataclass
 from functools import lru_cache
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -45,6 +47,11 @@ from harness.semgrasp.training import surface_cloud
 from .hand_optim import parse_instruction
 
 CHECKPOINT_ENV = "ADVGRASP_SEMGRASP_CHECKPOINT"
+
+
+def shipped_checkpoint() -> Path:
+    """The checkpoint that ships in the package."""
+    return Path(str(resources.files("harness") / "data" / "semgrasp" / "semgrasp.pt"))
 
 
 @dataclass(frozen=True)
@@ -93,8 +100,11 @@ class SemGraspGenerator:
         self.settings = settings_from(self.name, SemGraspGeneratorSettings, settings)
         path = self.settings.checkpoint or os.environ.get(CHECKPOINT_ENV)
         if not path:
-            raise ConfigError(f"semgrasp needs a trained checkpoint: `advgrasp train semgrasp DATASET -o FILE`, then "
-                              f"--set checkpoint=FILE or {CHECKPOINT_ENV}=FILE")
+            path = shipped_checkpoint()
+            if not path.is_file():  # a source tree stripped of its package data
+                raise ConfigError(f"the shipped semgrasp checkpoint is missing ({path}): train one with "
+                                  f"`advgrasp train semgrasp DATASET -o FILE`, then --set checkpoint=FILE or "
+                                  f"{CHECKPOINT_ENV}=FILE")
         self.path = str(Path(path).expanduser().resolve())
         self.record, self.trained, self.tokenizer, self.predictors, self.digest = _models(self.path)
         name = self.settings.predictor or next(iter(self.predictors))
@@ -155,4 +165,4 @@ class SemGraspGenerator:
         return refined
 
 
-__all__ = ["SemGraspGenerator", "SemGraspGeneratorSettings"]
+__all__ = ["SemGraspGenerator", "SemGraspGeneratorSettings", "shipped_checkpoint"]

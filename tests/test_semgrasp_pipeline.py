@@ -103,9 +103,6 @@ def test_the_semgrasp_generator_samples_hand_grasps_for_an_instruction(trained):
         make_generator("semgrasp", checkpoint=str(path), predictor="gpt")
 
 
-def test_the_semgrasp_generator_without_a_checkpoint_says_how_to_train_one(monkeypatch, tmp_path):
-    monkeypatch.delenv("ADVGRASP_SEMGRASP_CHECKPOINT", raising=False)
-    with pytest.raises(ConfigError, match="advgrasp train semgrasp"):
-        make_generator("semgrasp")
+def test_the_semgrasp_generator_with_a_missing_checkpoint_is_a_config_error(tmp_path):
     with pytest.raises(ConfigError, match="no such checkpoint"):
         make_generator("semgrasp", checkpoint=str(tmp_path / "none.pt"))
