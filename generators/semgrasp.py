@@ -12,8 +12,8 @@ returned in the order drawn, those without any contact left out (counted in ``me
 Settings (``--set KEY=VALUE``): ``checkpoint`` (a file written by ``advgrasp train semgrasp``;
 default ``$ADVGRASP_SEMGRASP_CHECKPOINT``, else the checkpoint shipped in the package: its data,
 command and figures are in ``harness/data/semgrasp/README.md``), ``predictor`` (transformer or
-classifier; default the checkpoint's first), ``temperature``, ``top_k``, ``oversample`` (token sets drawn per grasp asked),
-``refine_steps`` (0: the decoded hands as they are).
+classifier; default the checkpoint's first), ``temperature``, ``top_k``, ``oversample`` (token
+sets drawn per grasp asked), ``refine_steps`` (0: the decoded hands as they are).
 """
 
 from __future__ import annotations
