@@ -6,8 +6,12 @@ tokenizer's point-cloud encoder from points on its surface; the checkpoint's pre
 hand pose and joint values, and a light test-time refinement (SemGrasp's optional step) pulls the
 manner's pads onto the surface nearest them and out of the object: a short run of hand-optim's
 descent (:class:`harness.hands.synthesis.HandFitter`) from the decoded hand, its goals the pads'
-closest surface points. The manner is the instruction's (a pinch when it names none). Grasps are
-returned in the order drawn, those without any contact left out (counted in ``meta``).
+closest surface points. The manner is the instruction's (a pinch when it names none). Refined
+grasps are returned by their refinement energy, lowest first (the synthesis's weighted terms
+without the fading target pull: pads on the surface, nothing inside it, forces that balance, as
+DexGraspNet-style pipelines rank their fits), so that ``oversample`` draws more token sets to
+choose from; unrefined ones in the order drawn. Those without any contact are left out. ``meta``
+has the token sets and refinement energies of the grasps returned, in their order.
 
 Settings (``--set KEY=VALUE``): ``checkpoint`` (a file written by ``advgrasp train semgrasp``;
 default ``$ADVGRASP_SEMGRASP_CHECKPOINT``, else the checkpoint shipped in the package: its data,
@@ -110,7 +114,7 @@ class SemGraspGenerator:
         name = self.settings.predictor or next(iter(self.predictors))
         if name not in self.predictors:
             raise ConfigError(f"the checkpoint has no {name!r} predictor; it has {', '.join(self.predictors)}")
-        self.predictor = self.predictors[name]
+        self.predictor_name, self.predictor = name, self.predictors[name]
         self.hand = load_hand(self.trained.hand_model)
 
     def generate(self, obj: GraspObject, n: int, seed: int, instruction: str | None = None) -> GraspSet:
@@ -134,35 +138,38 @@ class SemGraspGenerator:
         regions = object_regions(obj.vertices, obj.faces, seed=0)
         pose = HandPose(rotation, origin, torch.maximum(torch.minimum(dofs, torch.as_tensor(self.hand.upper)),
                                                         torch.as_tensor(self.hand.lower)))
+        energy = None
         if s.refine_steps:
-            pose = self._refine(obj, regions, manner, pose)
-        grasps, empty = [], 0
-        for i in range(m):
+            pose, energy = self._refine(obj, regions, manner, pose)
+        grasps, chosen = [], []
+        for i in (np.arange(m) if energy is None else np.argsort(energy, kind="stable")):
             matrix = np.eye(4)
             matrix[:3, :3], matrix[:3, 3] = pose.rotation[i].numpy(), pose.translation[i].numpy()
             grasp, found = hand_grasp(self.hand, obj, regions, matrix, pose.dofs[i].numpy(), f"g{len(grasps):04d}",
                                       instruction=instruction)
-            if not len(found):
-                empty += 1
-                continue
-            grasps.append(grasp)
+            if len(found):
+                grasps.append(grasp)
+                chosen.append(int(i))
             if len(grasps) == n:
                 break
         meta = {"generator": self.name, "seed": int(seed), "instruction": instruction, "manner": manner.name,
                 "settings": asdict(self.settings), "checkpoint": {"path": self.path, "sha256_16": self.digest},
-                "drawn": m, "without_contact": empty, "tokens": tokens[: len(grasps) + empty].tolist()}
+                "drawn": m, "tokens": tokens[chosen].tolist(),
+                "refinement_energy": None if energy is None else energy[chosen].tolist()}
         return GraspSet(obj.name, tuple(grasps), meta)
 
-    def _refine(self, obj, regions, manner, pose: HandPose) -> HandPose:
+    def _refine(self, obj, regions, manner, pose: HandPose) -> tuple[HandPose, np.ndarray]:
         """A short descent from the decoded hands, the manner's pads pulled to their closest
-        surface points (module docstring)."""
+        surface points, and each refined hand's energy (B,) (module docstring)."""
         field = object_field(obj.vertices, obj.faces)
-        fitter = HandFitter(self.hand, obj, field, regions, SynthesisSettings(steps=int(self.settings.refine_steps)))
+        synthesis = SynthesisSettings(steps=int(self.settings.refine_steps))
+        fitter = HandFitter(self.hand, obj, field, regions, synthesis)
         with torch.no_grad():
             centres = pads(self.hand, manner.name).centres(self.hand.forward(pose).vertices)
             goals = centres - field.distance(centres)[..., None] * field.normal(centres)
-        refined, _ = fitter.fit(manner, goals.numpy(), pose)
-        return refined
+        refined, terms = fitter.fit(manner, goals.numpy(), pose)
+        energy = sum(getattr(synthesis.weights, name) * value for name, value in terms.items() if name != "target")
+        return refined, energy
 
 
 __all__ = ["SemGraspGenerator", "SemGraspGeneratorSettings", "shipped_checkpoint"]

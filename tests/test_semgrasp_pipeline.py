@@ -105,7 +105,9 @@ def test_the_semgrasp_generator_samples_hand_grasps_for_an_instruction(trained):
     generator = make_generator("semgrasp", checkpoint=str(path), refine_steps=5)
     grasps = generator.generate(obj, 3, 0, instruction=instruction)
     assert 1 <= len(grasps) <= 3 and grasps.meta["manner"] == "pinch"
-    assert grasps.meta["drawn"] == 6 and len(grasps.meta["tokens"][0]) == 3
+    assert grasps.meta["drawn"] == 6 and len(grasps.meta["tokens"]) == len(grasps) and len(grasps.meta["tokens"][0]) == 3
+    energy = grasps.meta["refinement_energy"]  # the refined hands come lowest energy first
+    assert len(energy) == len(grasps) and energy == sorted(energy)
     for g in grasps.grasps:
         assert g.gripper == "human-hand" and g.instruction == instruction and g.contacts is not None
         assert g.joints.shape == (22,) and g.hand["caption"]
