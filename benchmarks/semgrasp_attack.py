@@ -18,9 +18,12 @@ import argparse
 import json
 import multiprocessing
 import re
+import sys
 from pathlib import Path
 
-from benchmarks.attack_study import OBJECTS, row_of
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # run as a script from anywhere
+
+from benchmarks.attack_study import OBJECTS, row_of  # noqa: E402
 
 INSTRUCTIONS = ("pinch the top with the thumb and the index finger", "grab it by the side with your whole hand")
 
