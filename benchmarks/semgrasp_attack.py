@@ -5,8 +5,9 @@ For each object and instruction, the ``semgrasp`` generator (the shipped checkpo
 budget) deforms the object against them and validates them with the static-hand test of
 metrics.md §5 on the original and the adversarial object. One row per run: MinGF and MaxED
 median after/before, grasps that can no longer be lifted, the static-hand success rate, and the
-mean ``contact_agreement`` and ``text_alignment`` (metrics.md §7) before → after. Every run
-directory is written under ``--out`` (a rerun resumes or re-reads them).
+mean ``contact_agreement`` and ``text_alignment`` (metrics.md §7) before → after; a run with no
+grasp to attack (none in force closure) says so in its row. Every run directory is written under
+``--out`` (a rerun resumes or re-reads them).
 
 Run: python benchmarks/semgrasp_attack.py [--objects mug banana ...] [--instructions "..." "..."]
      [-n 4] [--iterations 2000] [--jobs 2] [--out benchmarks/results/semgrasp_attack]
@@ -34,12 +35,17 @@ def one_run(job: tuple) -> dict:
     from harness.generation import make_generator
     from harness.objects import load_object
 
+    from harness.errors import AdvGraspError
+
     obj = load_object(name)
     settings = {"checkpoint": checkpoint} if checkpoint else {}
     grasps = make_generator("semgrasp", **settings).generate(obj, n, seed, instruction=instruction).grasps
     run_dir = Path(out) / f"{name}-{re.sub(r'[^a-z]+', '-', instruction.lower()).strip('-')}-s{seed}"
     config = AttackConfig(iterations=iterations, replan=False, simulate=True)
-    AdvGrasp(config).run(obj, grasps, seed, run_dir, GeneratorSpec("semgrasp", settings, n, seed, instruction))
+    try:
+        AdvGrasp(config).run(obj, grasps, seed, run_dir, GeneratorSpec("semgrasp", settings, n, seed, instruction))
+    except AdvGraspError as err:  # e.g. no grasp in force closure: a finding of the row, not a crash
+        return {"object": name, "instruction": instruction, "planned": len(grasps), "error": str(err)}
     summary = json.loads((run_dir / "results.json").read_text())["summary"]
     return {"object": name, "instruction": instruction, **row_of(run_dir),
             **{k: summary.get(k) for k in ("n_unliftable_before", "sim_success_rate_before", "sim_success_rate_after",
@@ -73,6 +79,9 @@ def main(argv=None) -> None:
           "text alignment |")
     print("|---|---|---|---|---|---|---|---|")
     for r in rows:
+        if "error" in r:
+            print(f"| {r['object']} | {r['instruction']} | not attacked ({r['planned']} planned): {r['error']} |")
+            continue
         print(f"| {r['object']} | {r['instruction']} | {r['mingf_ratio']:.3f} | {r['maxed_ratio']:.3f} | "
               f"{r['n_unliftable_before']} → {r['unliftable']} of {r['attacked']} | "
               f"{_pair(r, 'sim_success_rate')} | {_pair(r, 'contact_agreement')} | {_pair(r, 'text_alignment', 3)} |")
