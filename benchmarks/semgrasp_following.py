@@ -13,7 +13,10 @@ row scores the dataset's own grasps of the same instructions the same way: the h
 the predictors learned from, so what a model trained on them can be expected to reach.
 
 Run: python benchmarks/semgrasp_following.py DATASET [--checkpoint FILE] [-n 4] [--instructions 6]
-     [--set temperature=0.5 ...]
+     [--set temperature=0.5 ...] [--plausibility]
+
+``--plausibility`` adds PD, SIV and SD (metrics.md §5) of every grasp: of the refined grasps the
+generator returns, beside the dataset's.
 """
 
 from __future__ import annotations
@@ -28,12 +31,17 @@ from generators.semgrasp import shipped_checkpoint
 from harness.cli.options import parse_settings
 from harness.dataset.hands import load_dataset
 from harness.generation import make_generator
-from harness.hands.grasps import hand_grasp
+from harness.hands.grasps import grasp_hand, hand_grasp
 from harness.hands.regions import object_regions
 from harness.io import atomic_write_text, json_safe
 from harness.objects import load_object
 from harness.semantics.alignment import text_alignments
 from harness.semantics.scores import semantic_scores
+from harness.simulation.decomposition import decompose
+from harness.simulation.hand_plausibility import hand_plausibility
+
+#: the hand figures of metrics.md §5 that ``--plausibility`` adds, mean per grasp
+PLAUSIBILITY = ("penetration_depth_cm", "intersection_volume_cm3", "sim_displacement_cm")
 
 
 def held_out_instructions(dataset, limit: int) -> dict[str, list[tuple[str, str, str]]]:
@@ -75,12 +83,24 @@ def dataset_grasps(dataset, hand, obj, regions, instruction: str) -> list:
             for i, r in enumerate(records)]
 
 
-def scored_row(obj, grasps, instruction: str, key: str, other: str | None, source: str) -> dict:
-    """One instruction's grasps scored: agreement, own and mismatched alignment (metrics.md §7)."""
+def plausibility(obj, grasps, pieces) -> dict[str, list[float]]:
+    """PD, SIV and SD of hand grasps on ``obj`` (metrics.md §5), one value per grasp each."""
+    rows = []
+    for g in grasps:
+        hand, vertices = grasp_hand(g)
+        rows.append(hand_plausibility(obj, vertices, hand.closed.vertices(vertices), hand.closed.faces, pieces).row())
+    return {k: [r[k] for r in rows] for k in PLAUSIBILITY}
+
+
+def scored_row(obj, grasps, instruction: str, key: str, other: str | None, source: str, pieces=None) -> dict:
+    """One instruction's grasps scored: agreement, own and mismatched alignment (metrics.md §7);
+    with the object's convex ``pieces``, PD, SIV and SD too."""
     row = {"source": source, "object": obj.name, "instruction": instruction, "asked_for": key, "mismatched": other,
            "grasps": len(grasps)}
     if not grasps:
         return row
+    if pieces is not None:
+        row.update(plausibility(obj, grasps, pieces))
     scores = semantic_scores(obj, grasps)
     wrong = text_alignments([other] * len(grasps), list(scores.captions)) if other else np.full(len(grasps), np.nan)
     checked = scores.contact_agreement[~np.isnan(scores.contact_agreement)]
@@ -99,8 +119,9 @@ def table_row(source: str, rows: list[dict], asked: int | None) -> str:
                              ("contact_agreement", "text_alignment", "text_alignment_mismatched"))
     paired = ~np.isnan(wrong)
     wins = f"{np.mean(own[paired] > wrong[paired]):.0%}" if paired.any() else "–"
+    physical = "".join(f" {np.mean(np.concatenate([r[k] for r in mine])):.2f} |" for k in PLAUSIBILITY if k in mine[0])
     return (f"| {source} | {sum(r['grasps'] for r in mine)} / {asked if asked is not None else '–'} | "
-            f"{np.nanmean(agreement):.2f} | {np.nanmean(own):.3f} | {np.nanmean(wrong):.3f} | {wins} |")
+            f"{np.nanmean(agreement):.2f} | {np.nanmean(own):.3f} | {np.nanmean(wrong):.3f} | {wins} |" + physical)
 
 
 def main() -> None:
@@ -112,6 +133,8 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--set", dest="settings", action="append", default=[], metavar="KEY=VALUE",
                         help="a semgrasp generator setting for every predictor (repeatable), e.g. temperature=0.5")
+    parser.add_argument("--plausibility", action="store_true",
+                        help="also PD, SIV and SD of every grasp (metrics.md §5; slow: a simulation per grasp)")
     parser.add_argument("--output", help="write every grasp's scores here as JSON")
     args = parser.parse_args()
     dataset = load_dataset(args.dataset)
@@ -125,18 +148,21 @@ def main() -> None:
     for name, instructions in asked.items():
         obj = load_object(name)
         regions = object_regions(obj.vertices, obj.faces, seed=0)
+        pieces = decompose(obj.vertices, obj.faces, where=name) if args.plausibility else None
         for i, (instruction, key, _) in enumerate(instructions):
             other = mismatched(instructions, i)
             rows.append(scored_row(obj, dataset_grasps(dataset, first.hand, obj, regions, instruction), instruction,
-                                   key, other, "dataset"))
+                                   key, other, "dataset", pieces))
             for predictor, generator in generators.items():
                 grasps = generator.generate(obj, args.n, args.seed, instruction=instruction).grasps
-                rows.append(scored_row(obj, grasps, instruction, key, other, predictor))
+                rows.append(scored_row(obj, grasps, instruction, key, other, predictor, pieces))
     n_asked = sum(len(v) for v in asked.values()) * args.n
     print(f"\n{len(asked)} held-out objects, {sum(len(v) for v in asked.values())} instructions, {args.n} grasps asked "
           f"each; checkpoint {args.checkpoint}; settings {settings or 'the defaults'}\n")
-    print("| grasps of | grasps / asked | contact agreement | alignment, own | alignment, mismatched | own > mismatched |")
-    print("|---|---|---|---|---|---|")
+    extra = " PD cm | SIV cm³ | SD cm |" if args.plausibility else ""
+    print("| grasps of | grasps / asked | contact agreement | alignment, own | alignment, mismatched | own > mismatched |"
+          + extra)
+    print("|---|---|---|---|---|---|" + "---|" * (3 if args.plausibility else 0))
     print(table_row("dataset", rows, None))
     for predictor in generators:
         print(table_row(predictor, rows, n_asked))
