@@ -168,8 +168,7 @@ class SemGraspGenerator:
             centres = pads(self.hand, manner.name).centres(self.hand.forward(pose).vertices)
             goals = centres - field.distance(centres)[..., None] * field.normal(centres)
         refined, terms = fitter.fit(manner, goals.numpy(), pose)
-        energy = sum(getattr(synthesis.weights, name) * value for name, value in terms.items() if name != "target")
-        return refined, energy
+        return refined, synthesis.weights.total(terms, target_scale=0.0)
 
 
 __all__ = ["SemGraspGenerator", "SemGraspGeneratorSettings", "shipped_checkpoint"]

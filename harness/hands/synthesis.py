@@ -58,6 +58,12 @@ class EnergyWeights:
     forearm: float = 3.0
     posture: float = 2.0
 
+    def total(self, terms: dict, target_scale: float = 1.0):
+        """The weighted sum of energy terms (each (B,), torch or numpy), the target pull scaled
+        by ``target_scale`` (it fades over the descent, and is 0 once it has)."""
+        return sum(getattr(self, name) * value * (target_scale if name == "target" else 1.0)
+                   for name, value in terms.items())
+
 
 @dataclass(frozen=True)
 class SynthesisSettings:
@@ -368,8 +374,7 @@ class HandFitter:
             pose = HandPose(rotation_from_6d(rot), trans, dofs)
             fade = max(0.0, 1.0 - step / target_steps) if target_steps else 0.0
             terms = self.energies(target, allowance, pose, goals)
-            total = sum(getattr(w, name) * value * (fade if name == "target" else 1.0)
-                        for name, value in terms.items()).sum()
+            total = w.total(terms, fade).sum()
             total.backward()
             optimiser.step()
             with torch.no_grad():

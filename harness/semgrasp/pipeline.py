@@ -31,7 +31,7 @@ from ..provenance import environment
 from ..semantics.alignment import embedding
 from .predictors import PREDICTORS, PredictorConfig, TokenClassifier, TokenTransformer, make_predictor
 from .tokenizer import GraspTokenizer, TokenizerConfig
-from .training import TrainingSettings, hand_skin, reconstruction_error, samples_of, train_predictor, train_tokenizer
+from .training import TrainingSettings, hand_skin, reconstruction_errors, samples_of, train_predictor, train_tokenizer
 
 SCHEMA = "advgrasp.semgrasp/1"
 
@@ -98,13 +98,12 @@ def train_semgrasp(dataset_dir: str | Path, checkpoint: str | Path, settings: Se
         tokenizer_s = time.perf_counter() - tick
         report = {"grasps": {"train": len(train_rows), "test": len(test_rows)},
                   "tokenizer": {"loss_first": losses[0], "loss_last": losses[-1], "seconds": tokenizer_s}}
+        errors, tokens = reconstruction_errors(tokenizer, samples, skin)  # every grasp skinned once
         for part, rows in (("train", train_rows), ("test", test_rows)):
             if rows:
-                error, _ = reconstruction_error(tokenizer, samples.subset(torch.tensor(rows)), skin)
-                report["tokenizer"][f"mpvpe_mm_{part}"] = error
+                report["tokenizer"][f"mpvpe_mm_{part}"] = float(errors[rows].mean())
         say(f"tokenizer: {tokenizer_s:.0f} s, MPVPE {report['tokenizer'].get('mpvpe_mm_test', float('nan')):.1f} mm "
             f"on held-out objects")
-        _, tokens = reconstruction_error(tokenizer, samples, skin)
         with torch.no_grad():
             condition = samples.features(tokenizer)
         pairs = {part: _pairs(records, rows, templates)

@@ -233,6 +233,11 @@ def reconstruction_mm2(predicted: torch.Tensor, target: torch.Tensor) -> torch.T
     return ((predicted - target) * 1000.0).square().sum(-1).mean()
 
 
+def hand_mpvpe_mm(predicted: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """Each hand's mean per-vertex position error (B,) mm, of hands (B, V, 3) m."""
+    return torch.linalg.norm(predicted - target, dim=-1).mean(dim=-1) * 1000.0
+
+
 def mpvpe_mm(predicted: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     """MPVPE: the mean per-vertex position error of hands (B, V, 3) m, mm (SemGrasp's Table 1)."""
-    return torch.linalg.norm(predicted - target, dim=-1).mean() * 1000.0
+    return hand_mpvpe_mm(predicted, target).mean()

@@ -20,7 +20,7 @@ from ..errors import ConfigError
 from ..hands.model import HandModel, HandPose
 from ..objects import load_object
 from .predictors import PredictorConfig, TokenClassifier, TokenTransformer, make_predictor
-from .tokenizer import (GraspTokenizer, TokenizerConfig, grasp_parameters, mpvpe_mm, pose_from_parameters,
+from .tokenizer import (GraspTokenizer, TokenizerConfig, grasp_parameters, hand_mpvpe_mm, pose_from_parameters,
                         reconstruction_mm2)
 
 #: rotation (B, 3, 3), origin (B, 3) m and joint values (B, dofs) → hand vertices (B, V, 3) m
@@ -147,11 +147,18 @@ def train_tokenizer(samples: GraspSamples, skin: Skin, config: TokenizerConfig =
 
 
 @torch.no_grad()
-def reconstruction_error(model: GraspTokenizer, samples: GraspSamples, skin: Skin) -> tuple[float, torch.Tensor]:
-    """MPVPE of the tokenizer's reconstruction of every sample, mm, and their tokens (N, levels)."""
+def reconstruction_errors(model: GraspTokenizer, samples: GraspSamples, skin: Skin
+                          ) -> tuple[torch.Tensor, torch.Tensor]:
+    """Each sample's MPVPE (N,) mm under the tokenizer's reconstruction, and its tokens (N, levels)."""
     every = torch.arange(len(samples))
     out = model(samples.params, samples.features(model))
-    return float(mpvpe_mm(skin(*samples.poses(every, out.reconstruction)), skin(*samples.poses(every)))), out.tokens
+    return hand_mpvpe_mm(skin(*samples.poses(every, out.reconstruction)), skin(*samples.poses(every))), out.tokens
+
+
+def reconstruction_error(model: GraspTokenizer, samples: GraspSamples, skin: Skin) -> tuple[float, torch.Tensor]:
+    """MPVPE of the tokenizer's reconstruction of every sample, mm, and their tokens (N, levels)."""
+    errors, tokens = reconstruction_errors(model, samples, skin)
+    return float(errors.mean()), tokens
 
 
 def train_predictor(name: str, text: torch.Tensor, condition: torch.Tensor, tokens: torch.Tensor,
