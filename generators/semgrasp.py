@@ -23,6 +23,7 @@ sets drawn per grasp asked), ``refine_steps`` (0: the decoded hands as they are)
 from __future__ import annotations
 
 import hashlib
+import math
 import os
 from dataclasses import asdict, dataclass
 from functools import lru_cache
@@ -75,8 +76,9 @@ class SemGraspGeneratorSettings:
     refine_steps: int = 40
 
     def __post_init__(self) -> None:
-        if self.temperature < 0 or (self.top_k is not None and self.top_k < 1):
-            raise ConfigError("semgrasp needs temperature ≥ 0 and top_k ≥ 1")
+        if not math.isfinite(self.temperature) or self.temperature < 0 or (self.top_k is not None and self.top_k < 1):
+            raise ConfigError(f"semgrasp needs a finite temperature ≥ 0 and top_k ≥ 1, not {self.temperature!r} "
+                              f"and {self.top_k!r}")
         if int(self.oversample) < 1 or int(self.refine_steps) < 0:
             raise ConfigError("semgrasp needs oversample ≥ 1 and refine_steps ≥ 0")
 

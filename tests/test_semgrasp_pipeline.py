@@ -122,3 +122,6 @@ def test_the_semgrasp_generator_samples_hand_grasps_for_an_instruction(trained):
 def test_the_semgrasp_generator_with_a_missing_checkpoint_is_a_config_error(tmp_path):
     with pytest.raises(ConfigError, match="no such checkpoint"):
         make_generator("semgrasp", checkpoint=str(tmp_path / "none.pt"))
+    for bad in (float("nan"), float("inf"), -1.0):  # NaN once reached torch's sampler as a traceback
+        with pytest.raises(ConfigError, match="finite temperature"):
+            make_generator("semgrasp", checkpoint=str(tmp_path / "none.pt"), temperature=bad)
