@@ -24,7 +24,7 @@ import numpy as np
 from harness.contacts import close_parallel_jaws
 from harness.errors import ConfigError
 from harness.evaluate import physics_for
-from harness.generation import SampledGenerator, distinct_best, settings_from
+from harness.generation import SampledGenerator, distinct_best, require_at_least, settings_from
 from harness.geometry import perpendiculars
 from harness.grasps import Grasp
 from harness.grippers import DEFAULT_GRIPPER, get_gripper
@@ -62,9 +62,8 @@ class AntipodalSettings:
     def __post_init__(self) -> None:
         if self.score not in SCORES:
             raise ConfigError(f"score must be one of {', '.join(SCORES)}, not {self.score!r}")
-        for name in ("samples_per_round", "cone_samples", "approaches", "max_rounds"):
-            if int(getattr(self, name)) < 1:
-                raise ConfigError(f"{name} must be ≥ 1")
+        require_at_least(self, {"samples_per_round": 1, "cone_samples": 1, "approaches": 1, "max_rounds": 1,
+                                "oversample": 1, "min_separation_m": 0, "min_axis_angle_deg": 0, "cone_edges": 3})
         if not 0 < self.cone_fraction <= 1:
             raise ConfigError("cone_fraction must be in (0, 1]")
 

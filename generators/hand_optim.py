@@ -30,7 +30,7 @@ import numpy as np
 
 from harness.errors import ConfigError
 from harness.evaluate import physics_for
-from harness.generation import distinct_best, settings_from
+from harness.generation import distinct_best, require_at_least, settings_from
 from harness.grasps import Grasp, GraspSet
 from harness.grippers import get_gripper
 from harness.hands.backends import DEFAULT_HAND_MODEL, load_hand
@@ -101,10 +101,10 @@ class HandOptimSettings:
             raise ConfigError(f"unknown manner {self.manner!r}; manners: {', '.join(MANNERS)}")
         if self.region is not None:
             region_id(self.region)
-        if int(self.max_rounds) < 1:
-            raise ConfigError("max_rounds must be ≥ 1")
-        if self.max_penetration_cm <= 0 or self.max_intersection_volume_cm3 <= 0 or self.min_lift_margin < 0:
-            raise ConfigError("max_penetration_cm and max_intersection_volume_cm3 must be > 0 and min_lift_margin ≥ 0")
+        require_at_least(self, {"max_rounds": 1, "max_penetration_cm": 0, "max_intersection_volume_cm3": 0,
+                                "max_sim_displacement_cm": 0, "min_lift_margin": 0, "max_finger_overlap_mm": 0,
+                                "max_forearm_overlap_mm": 0, "min_separation_m": 0, "min_approach_angle_deg": 0,
+                                "cone_edges": 3})
 
 
 class HandOptimGenerator:

@@ -23,7 +23,6 @@ sets drawn per grasp asked), ``refine_steps`` (0: the decoded hands as they are)
 from __future__ import annotations
 
 import hashlib
-import math
 import os
 from dataclasses import asdict, dataclass
 from functools import lru_cache
@@ -34,7 +33,7 @@ import numpy as np
 import torch
 
 from harness.errors import ConfigError
-from harness.generation import settings_from
+from harness.generation import require_at_least, settings_from
 from harness.grasps import GraspSet
 from harness.hands.backends import load_hand
 from harness.hands.field import object_field
@@ -76,11 +75,7 @@ class SemGraspGeneratorSettings:
     refine_steps: int = 40
 
     def __post_init__(self) -> None:
-        if not math.isfinite(self.temperature) or self.temperature < 0 or (self.top_k is not None and self.top_k < 1):
-            raise ConfigError(f"semgrasp needs a finite temperature ≥ 0 and top_k ≥ 1, not {self.temperature!r} "
-                              f"and {self.top_k!r}")
-        if int(self.oversample) < 1 or int(self.refine_steps) < 0:
-            raise ConfigError("semgrasp needs oversample ≥ 1 and refine_steps ≥ 0")
+        require_at_least(self, {"temperature": 0, "top_k": 1, "oversample": 1, "refine_steps": 0})
 
 
 def _models(path: str):

@@ -22,7 +22,7 @@ import numpy as np
 from harness.errors import ConfigError
 from harness.evaluate import physics_for
 from harness.finger_closing import close_fingers
-from harness.generation import SampledGenerator, distinct_best, settings_from
+from harness.generation import SampledGenerator, distinct_best, require_at_least, settings_from
 from harness.geometry import perpendiculars
 from harness.grasps import Grasp
 from harness.grippers import ArticulatedGripper, get_gripper
@@ -61,13 +61,11 @@ class ThreeFingerSettings:
     cone_edges: int = 8
 
     def __post_init__(self) -> None:
-        for name in ("poses_per_round", "max_rounds", "min_fingers"):
-            if int(getattr(self, name)) < 1:
-                raise ConfigError(f"{name} must be ≥ 1")
+        require_at_least(self, {"poses_per_round": 1, "max_rounds": 1, "min_fingers": 1, "oversample": 1,
+                                "palm_clearance_m": 0, "min_lift_margin": 0, "min_separation_m": 0,
+                                "min_approach_angle_deg": 0, "cone_edges": 3})
         if not 0 <= self.aim_fraction <= 1:
             raise ConfigError("aim_fraction must be in [0, 1]")
-        if self.palm_clearance_m < 0 or self.min_lift_margin < 0:
-            raise ConfigError("palm_clearance_m and min_lift_margin must be ≥ 0")
 
 
 class ThreeFingerGenerator(SampledGenerator):

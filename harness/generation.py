@@ -14,6 +14,7 @@ grasps with their contacts::
 from __future__ import annotations
 
 import inspect
+import math
 import numbers
 from dataclasses import asdict, fields
 from types import UnionType
@@ -81,10 +82,24 @@ def settings_from(generator: str, cls: type[Settings], settings: dict[str, Any])
                 isinstance(value, kind) and (kind is bool or not isinstance(value, bool)) for kind in allowed):
             raise ConfigError(f"generator {generator!r}: a setting has a value of the wrong type ({key}={value!r}: "
                               f"expected {' or '.join(_KIND_NAMES[k] for k in allowed)})")
+        # NaN passes every bound check (it compares false), so no setting may be one
+        if isinstance(value, numbers.Real) and not isinstance(value, bool) and not math.isfinite(value):
+            raise ConfigError(f"generator {generator!r}: {key} must be a finite number, not {value!r}")
     try:
         return cls(**settings)
+    except ConfigError as err:
+        raise ConfigError(f"generator {generator!r}: {err}") from None
     except (TypeError, ValueError) as err:
         raise ConfigError(f"generator {generator!r}: a setting has a value of the wrong type ({err})") from None
+
+
+def require_at_least(settings: object, bounds: dict[str, float]) -> None:
+    """A ConfigError naming the first of a settings dataclass's numbers that is not finite or is
+    below its bound (``None``, an unset optional, is not checked)."""
+    for name, low in bounds.items():
+        value = getattr(settings, name)
+        if value is not None and not (math.isfinite(value) and value >= low):
+            raise ConfigError(f"{name} must be a number ≥ {low:g}, not {value!r}")
 
 
 _KINDS = {float: numbers.Real, int: numbers.Integral, bool: bool, str: str}

@@ -61,6 +61,37 @@ def test_bad_generator_settings(soup):
         make_generator("antipodal", gripper="no-such-gripper")
 
 
+@pytest.mark.parametrize("name", ["antipodal", "three-finger", "hand-optim", "semgrasp"])
+def test_every_number_setting_refuses_nan_infinity_and_values_below_its_bound(name):
+    """NaN compares false with every bound, so it once slipped past them (oversample=NaN reached
+    int() as a traceback; -1 was taken). Every real-valued setting of every generator is tried."""
+    from dataclasses import fields
+    from typing import get_type_hints
+
+    from generators.antipodal import AntipodalSettings
+    from generators.hand_optim import HandOptimSettings
+    from generators.semgrasp import SemGraspGeneratorSettings
+    from generators.three_finger import ThreeFingerSettings
+    from harness.hands.synthesis import SynthesisSettings
+
+    classes = {"antipodal": [AntipodalSettings], "three-finger": [ThreeFingerSettings],
+               "hand-optim": [HandOptimSettings, SynthesisSettings], "semgrasp": [SemGraspGeneratorSettings]}[name]
+    tried = 0
+    for cls in classes:
+        for f in fields(cls):
+            if float not in (hint := get_type_hints(cls)[f.name], *getattr(hint, "__args__", ())):
+                continue
+            for bad in (float("nan"), float("inf")):
+                with pytest.raises(ConfigError, match=f"{f.name} must be a finite number"):
+                    make_generator(name, **{f.name: bad})
+                tried += 1
+    assert tried >= 2  # every generator has real-valued settings (semgrasp: its temperature)
+    below = {"antipodal": ("oversample", -1), "three-finger": ("min_separation_m", -0.01),
+             "hand-optim": ("press_m", -0.001), "semgrasp": ("oversample", 0)}[name]
+    with pytest.raises(ConfigError, match=f"{below[0]} must be a number ≥"):
+        make_generator(name, **{below[0]: below[1]})
+
+
 def box_object(tmp_path):
     path = tmp_path / "box.stl"
     trimesh.creation.box(extents=(0.1, 0.05, 0.1)).export(path)

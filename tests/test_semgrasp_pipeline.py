@@ -123,5 +123,5 @@ def test_the_semgrasp_generator_with_a_missing_checkpoint_is_a_config_error(tmp_
     with pytest.raises(ConfigError, match="no such checkpoint"):
         make_generator("semgrasp", checkpoint=str(tmp_path / "none.pt"))
     for bad in (float("nan"), float("inf"), -1.0):  # NaN once reached torch's sampler as a traceback
-        with pytest.raises(ConfigError, match="finite temperature"):
+        with pytest.raises(ConfigError, match="temperature must be a"):
             make_generator("semgrasp", checkpoint=str(tmp_path / "none.pt"), temperature=bad)

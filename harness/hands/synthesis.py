@@ -33,6 +33,7 @@ import torch
 
 from ..contacts import Surface
 from ..errors import ConfigError
+from ..generation import require_at_least
 from ..objects import GraspObject
 from . import energies
 from .field import DistanceField
@@ -102,8 +103,9 @@ class SynthesisSettings:
     weights: EnergyWeights = field(default_factory=EnergyWeights)
 
     def __post_init__(self) -> None:
-        if int(self.restarts) < 1 or int(self.steps) < 1:
-            raise ConfigError("restarts and steps must be ≥ 1")
+        require_at_least(self, {"restarts": 1, "steps": 1, "lr_translation_m": 0, "lr_rotation": 0, "lr_dofs": 0,
+                                "press_m": 0, "pad_allowance_m": 0, "clearance_m": 0, "footprint_m": 0,
+                                "finger_gap_m": 0, "forearm_radius_m": 0, "approach_jitter_rad": 0})
         if not 0 <= self.target_fraction <= 1:
             raise ConfigError("target_fraction must be in [0, 1]")
 
