@@ -5,7 +5,9 @@ on the adversarial object (its collision shape: the original's convex pieces mov
 run's deformation, or, for a run without deformation.npz, coacd on the adversarial mesh), at
 the gripper's F_max and at multiples of each grasp's MinGF on the original object: the grip
 force that sufficed before the attack, applied again after it (the attack raises MinGF, so at
-F_max, far above it, most grasps still hold). Run:
+F_max, far above it, most grasps still hold). Beside each success rate, the median of how far
+the object turned while the fingers closed (``sim_settle_deg``): what the attack does to a grasp
+that the fingers can still save by turning the floating object. Run:
 python benchmarks/sim_after_attack.py RUN_DIR... [--force-factors 1.5 2]
 """
 
@@ -26,7 +28,8 @@ from harness.simulation.trials import TrialPool, sim_metrics
 
 
 def rates(run: Path, pool: TrialPool, factors: list[float]) -> dict:
-    """Success rates before and after, at F_max (``None``) and at each factor × original MinGF."""
+    """(success rate, median settle_deg) before and after, at F_max (``None``) and at each
+    factor × original MinGF."""
     record = json.loads((run / "results.json").read_text())
     before = record["object"]["before"]
     original = load_object(run / "original.obj", mass_kg=before["mass_kg"], mu=before["mu"], gamma_m=before["gamma_m"])
@@ -45,9 +48,12 @@ def rates(run: Path, pool: TrialPool, factors: list[float]) -> dict:
            "budget_mm": record["constraints"]["max_vertex_disp_m"] * 1e3}
     for factor in [None, *factors]:
         trial = TrialSettings(force_factor=factor)
-        out[factor] = [np.mean([t["sim_success"] for t in sim_metrics(obj, grasps, trial, pieces=p, pool=pool,
-                                                                    min_grip_force_N=mingf)])
-                       for obj, p in ((original, pieces), (adversarial, moved))]
+        out[factor] = []
+        for obj, p in ((original, pieces), (adversarial, moved)):
+            rows = sim_metrics(obj, grasps, trial, pieces=p, pool=pool, min_grip_force_N=mingf)
+            settle = [t["sim_settle_deg"] for t in rows if t["sim_settle_deg"] is not None]
+            out[factor].append((np.mean([t["sim_success"] for t in rows]),
+                                float(np.nanmedian(settle)) if settle else float("nan")))
     return out
 
 
@@ -59,12 +65,12 @@ def main(argv=None) -> None:
     parser.add_argument("--workers", type=int, default=None)
     args = parser.parse_args(argv)
     columns = ["F_max", *(f"{f:g}× MinGF" for f in args.force_factors)]
-    print(f"{'run':36s} {'grasps':>6s} " + " ".join(f"{c + ' before→after':>22s}" for c in columns))
+    print(f"{'run':36s} {'grasps':>6s} " + " ".join(f"{c + ': held, settle° before→after':>34s}" for c in columns))
     with TrialPool(args.workers) as pool:
         for run in args.runs:
             r = rates(run, pool, args.force_factors)
-            cells = [f"{r[f][0]:9.0%} → {r[f][1]:4.0%}" for f in [None, *args.force_factors]]
-            print(f"{r['run']:36s} {r['grasps']:6d} " + " ".join(f"{c:>22s}" for c in cells), flush=True)
+            cells = [f"{b[0]:4.0%} → {a[0]:4.0%}  {b[1]:5.1f} → {a[1]:5.1f}" for b, a in (r[f] for f in [None, *args.force_factors])]
+            print(f"{r['run']:36s} {r['grasps']:6d} " + " ".join(f"{c:>34s}" for c in cells), flush=True)
 
 
 if __name__ == "__main__":

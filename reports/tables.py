@@ -25,7 +25,7 @@ PHASES = ("before", "after")
 PHYSICAL = tuple(m for m in METRIC_NAMES if m != "force_closure")
 #: metrics.md §7; present only for language-conditioned generators
 SEMANTIC = ("contact_agreement", "text_alignment")
-SIM_NUMBERS = ("sim_slip_m", "sim_rotation_deg", "sim_force_N")
+SIM_NUMBERS = ("sim_slip_m", "sim_rotation_deg", "sim_force_N", "sim_settle_m", "sim_settle_deg")
 RUN_COLUMNS = ("run", "object", "generator", "gripper", "search", "seed", "budget_mm", "iterations")
 GRASP_COLUMNS = ("grasp", "phase", "attacked", "skipped", "instruction")
 COLUMNS = (*RUN_COLUMNS, *GRASP_COLUMNS, *METRIC_NAMES, "sim_success", "sim_unstable", "sim_outcome",

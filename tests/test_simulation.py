@@ -115,6 +115,32 @@ def test_the_closing_force_decides_against_the_analytic_min_grip_force(box, cach
     assert set(strong.row()) == set(SIM_COLUMNS)
 
 
+def test_a_jaw_tilted_past_the_friction_cone_turns_the_object_while_it_closes(box, cache):
+    """Closing across the 5 cm faces with the jaw's axis turned θ about the vertical: the contact
+    normals stay the faces' (the pads are spheres), so for θ > atan(mu) the line between the
+    contacts leaves both friction cones and the static model finds no force closure. The floating
+    box must turn by at least θ − atan(mu) (at most θ, square to the jaw) before the forces
+    balance: ``settle_deg``. Within the cone it does not turn."""
+    cone_deg = np.degrees(np.arctan(MU))  # 26.6°
+    tilts = (10.0, 20.0, 30.0, 40.0)
+    grasps = []
+    for tilt in tilts:
+        grasp = pinch(0.03, f"tilt{tilt:g}", width=0.075)
+        turn = np.eye(4)
+        turn[:3, :3] = trimesh.transformations.rotation_matrix(np.radians(tilt), [0, 0, 1])[:3, :3]
+        grasps.append(Grasp(grasp.id, grasp.gripper, turn @ grasp.pose, width_m=grasp.width_m))
+    closure = evaluate_grasps(box, grasps).metrics.force_closure
+    assert closure.tolist() == [tilt < cone_deg for tilt in tilts]
+    results = simulate_grasps(box, grasps, workers=1, cache_dir=cache)
+    for tilt, r in zip(tilts, results):
+        assert r.outcome == "held", (tilt, r)  # it settles, then holds
+        if tilt < cone_deg:
+            assert r.settle_deg < 1.0, (tilt, r.settle_deg)
+        else:
+            assert tilt - cone_deg <= r.settle_deg <= tilt + 0.5, (tilt, r.settle_deg)
+    assert results[0].row()["sim_settle_deg"] == results[0].settle_deg
+
+
 def test_a_grasp_that_starts_in_collision_is_recorded_and_the_others_run(box, cache):
     results = simulate_grasps(box, [pinch(0.03, "ok"), pinch(0.0, "buried")], workers=1, cache_dir=cache)
     ok, buried = results

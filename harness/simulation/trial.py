@@ -25,6 +25,11 @@ take from the finger force, plays no part.
 
 Outcomes: the object's motion relative to the palm from the end of closing to the end gives
 ``slip_m`` (of the centre of mass) and ``rotation_deg``; ``success`` = both under their limits.
+Its motion while the fingers close (from the placed pose to the end of closing) is reported apart
+as ``settle_m`` and ``settle_deg``: a floating object that the fingers meet where their forces
+cannot balance slides or turns into a pose where they can, and then holds. A static contact
+model scores the grasp where it was placed; how far the object had to move before it held is
+what that model's failure looks like in the simulator.
 A trial ends early once the object is ``drop_m`` away (``dropped``; the motion is then what it
 was at that moment). A NaN or a jump of the object's speed (more than ``jump_m_s`` or
 ``jump_rad_s`` in one step) marks the trial ``unstable``: neither success nor failure.
@@ -145,6 +150,8 @@ class TrialResult:
     simulated_s : simulated time, s
     palm_force_N : normal force between the palm and the object at the end, N (a grasp the
         palm carries is one the contact model, which knows only the fingers, does not describe)
+    settle_m, settle_deg : the object's motion relative to the palm while the fingers closed,
+        m (of the centre of mass) and degrees (NaN when not run)
     detail : what went wrong, where something did
     """
 
@@ -157,13 +164,15 @@ class TrialResult:
     force_N: float
     simulated_s: float
     palm_force_N: float = float("nan")
+    settle_m: float = float("nan")
+    settle_deg: float = float("nan")
     detail: str | None = None
 
     def row(self) -> dict:
         """The ``sim_*`` columns of this trial."""
         return {"sim_success": self.success, "sim_slip_m": self.slip_m, "sim_rotation_deg": self.rotation_deg,
                 "sim_unstable": self.unstable, "sim_outcome": self.outcome, "sim_force_N": self.force_N,
-                "sim_palm_force_N": self.palm_force_N}
+                "sim_palm_force_N": self.palm_force_N, "sim_settle_m": self.settle_m, "sim_settle_deg": self.settle_deg}
 
 
 @dataclass(frozen=True, eq=False)
@@ -316,11 +325,13 @@ class World:
         shake_axis = rng.normal(size=3)
         shake_axis /= np.linalg.norm(shake_axis)
         tracker = _Tracker(s)
+        placed = self._relative_pose()
         steps = 0
         for phase, n in (("close", s.steps(s.close_s)), ("lift", s.steps(s.lift_s)), ("hold", s.steps(s.hold_s)),
                          ("shake", s.steps(s.shake_s))):
             if phase == "lift":
                 tracker.reference = self._relative_pose()
+                tracker.settle = _motion(placed, tracker.reference)
             for i in range(n):
                 if phase != "close":
                     self._move_carriage(phase, (i + 1) / n, shake_axis)
@@ -408,20 +419,24 @@ class World:
         palm = sum(p[9] for p in pybullet.getContactPoints(self.hand, self.object, linkIndexA=self.palm,
                                                             physicsClientId=self.client))
         return self._result(spec, outcome, slip, turn, steps * s.time_step_s, None, success=outcome == "held",
-                            palm_force_N=palm)
+                            palm_force_N=palm, settle=tracker.settle)
 
-    def _result(self, spec, outcome, slip, turn, simulated, detail, success=False, palm_force_N=np.nan) -> TrialResult:
+    def _result(self, spec, outcome, slip, turn, simulated, detail, success=False, palm_force_N=np.nan,
+                settle=(np.nan, np.nan)) -> TrialResult:
         return TrialResult(spec.grasp_id, bool(success), float(slip), float(turn), outcome == "unstable", outcome,
-                           float(spec.force_N), float(simulated), float(palm_force_N), detail)
+                           float(spec.force_N), float(simulated), float(palm_force_N), float(settle[0]),
+                           float(settle[1]), detail)
 
 
 class _Tracker:
-    """Watches the object's velocity for NaNs and jumps; holds the reference relative pose."""
+    """Watches the object's velocity for NaNs and jumps; holds the reference relative pose (the
+    end of closing) and the motion that led to it."""
 
     def __init__(self, settings: TrialSettings):
         self.settings = settings
         self.last: tuple[tuple, tuple] | None = None
         self.reference = np.eye(4)
+        self.settle = (np.nan, np.nan)
 
     def jump(self, v: tuple, w: tuple) -> str | None:
         s = self.settings
