@@ -325,7 +325,9 @@ class AdvGrasp:
 
     def _simulate(self, obj, adversarial, deformation, params, grasps, objective, record):
         """Trials of the attacked grasps on both objects. The adversarial object's collision
-        shape is the original's convex pieces moved by the same deformation and hulled again.
+        shape is the original's convex pieces, each with the mesh's vertices on it, moved by the
+        same deformation and hulled again; the original's is made the same way without the move,
+        so that the two differ by the attack alone.
         A hand grasp has no trial (a human hand is not a robot in PyBullet): it gets the
         static-hand figures of metrics.md §5 instead, the hand held where it was, and
         ``sim_success`` when the object moved less than the trial's slip limit."""
@@ -333,11 +335,13 @@ class AdvGrasp:
         from harness.simulation.trials import SMALL_BATCH, TrialPool, sim_metrics
 
         config = self.config
-        pieces = decompose(obj.vertices, obj.faces, config.trial.coacd, where=obj.name)
-        moved = deform_pieces(pieces, lambda points: deformation.displace_points(params, points))
+        decomposed = decompose(obj.vertices, obj.faces, config.trial.coacd, where=obj.name)
+        pieces = deform_pieces(decomposed, lambda points: points, obj.vertices)
+        moved = deform_pieces(decomposed, lambda points: deformation.displace_points(params, points), obj.vertices)
         cover = coverage(moved, adversarial.vertices, adversarial.faces)
         record["simulation"] = {"settings": asdict(config.trial), "pieces": len(pieces),
-                                "decomposition": dict(pieces.record), "adversarial_coverage": asdict(cover)}
+                                "decomposition": dict(decomposed.record), "hull_vertices": moved.record["hull_vertices"],
+                                "adversarial_coverage": asdict(cover)}
         ids = objective.attacked.tolist()
         hands = [i for i in ids if grasps[i].gripper == HUMAN_HAND]
         robots = [i for i in ids if grasps[i].gripper != HUMAN_HAND]

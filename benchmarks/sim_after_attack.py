@@ -1,8 +1,9 @@
 """Simulated success before and after an attack, per run directory (issue 4's must-show).
 
 For every run directory given, the attacked grasps are tried in PyBullet on the original and
-on the adversarial object (its collision shape: the original's convex pieces moved by the
-run's deformation, or, for a run without deformation.npz, coacd on the adversarial mesh), at
+on the adversarial object (its collision shape: the original's convex pieces with the mesh's
+vertices on them, moved by the run's deformation, the original's the same unmoved, as the
+attack's own trials; for a run without deformation.npz, coacd on each mesh), at
 the gripper's F_max and at multiples of each grasp's MinGF on the original object: the grip
 force that sufficed before the attack, applied again after it (the attack raises MinGF, so at
 F_max, far above it, most grasps still hold). Beside each success rate, the median of how far
@@ -15,42 +16,62 @@ from __future__ import annotations
 
 import argparse
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from attacks.rundir import DEFORMATION, RunDirectory
-from harness.grasps import load_grasps
-from harness.objects import load_object
-from harness.simulation.decomposition import decompose, deform_pieces
+from harness.grasps import Grasp, load_grasps
+from harness.objects import GraspObject, load_object
+from harness.simulation.decomposition import ConvexPieces, decompose, deform_pieces
 from harness.simulation.trial import TrialSettings
 from harness.simulation.trials import TrialPool, sim_metrics
 
 
-def rates(run: Path, pool: TrialPool, factors: list[float]) -> dict:
-    """(success rate, median settle_deg) before and after, at F_max (``None``) and at each
-    factor × original MinGF."""
+@dataclass(frozen=True, eq=False)
+class AttackedRun:
+    """A run's attacked grasps and both objects with their collision shapes, as the attack's own
+    trials make them. mingf_N : (G,) each grasp's MinGF on the original, N."""
+
+    record: dict
+    original: GraspObject
+    adversarial: GraspObject
+    grasps: list[Grasp]
+    mingf_N: list[float]
+    pieces: ConvexPieces
+    moved: ConvexPieces
+
+
+def load_run(run: Path) -> AttackedRun:
     record = json.loads((run / "results.json").read_text())
     before = record["object"]["before"]
     original = load_object(run / "original.obj", mass_kg=before["mass_kg"], mu=before["mu"], gamma_m=before["gamma_m"])
     adversarial = original.deformed(load_object(run / "adversarial.obj").vertices)
     attacked = {g["id"]: g["before"]["min_grip_force_N"] for g in record["grasps"] if "after" in g}
     grasps = [g for g in load_grasps(run / "grasps.json").grasps if g.id in attacked]
-    mingf = [attacked[g.id] for g in grasps]
-    settings = TrialSettings()
-    pieces = decompose(original.vertices, original.faces, settings.coacd, where=original.name)
+    coacd = TrialSettings().coacd
+    pieces = decompose(original.vertices, original.faces, coacd, where=original.name)
     if (run / DEFORMATION).is_file():
         deformation, params = RunDirectory(run).read_deformation(original.vertices, original.faces)
-        moved = deform_pieces(pieces, lambda points: deformation.displace_points(params, points))
+        moved = deform_pieces(pieces, lambda points: deformation.displace_points(params, points), original.vertices)
+        pieces = deform_pieces(pieces, lambda points: points, original.vertices)
     else:
-        moved = decompose(adversarial.vertices, adversarial.faces, settings.coacd, where=f"{run.name} adversarial")
-    out = {"run": run.name, "object": record["object"]["name"], "grasps": len(grasps),
-           "budget_mm": record["constraints"]["max_vertex_disp_m"] * 1e3}
+        moved = decompose(adversarial.vertices, adversarial.faces, coacd, where=f"{run.name} adversarial")
+    return AttackedRun(record, original, adversarial, grasps, [attacked[g.id] for g in grasps], pieces, moved)
+
+
+def rates(run: Path, pool: TrialPool, factors: list[float]) -> dict:
+    """(success rate, median settle_deg) before and after, at F_max (``None``) and at each
+    factor × original MinGF."""
+    r = load_run(run)
+    out = {"run": run.name, "object": r.record["object"]["name"], "grasps": len(r.grasps),
+           "budget_mm": r.record["constraints"]["max_vertex_disp_m"] * 1e3}
     for factor in [None, *factors]:
         trial = TrialSettings(force_factor=factor)
         out[factor] = []
-        for obj, p in ((original, pieces), (adversarial, moved)):
-            rows = sim_metrics(obj, grasps, trial, pieces=p, pool=pool, min_grip_force_N=mingf)
+        for obj, pieces in ((r.original, r.pieces), (r.adversarial, r.moved)):
+            rows = sim_metrics(obj, r.grasps, trial, pieces=pieces, pool=pool, min_grip_force_N=r.mingf_N)
             settle = [t["sim_settle_deg"] for t in rows if t["sim_settle_deg"] is not None]
             out[factor].append((np.mean([t["sim_success"] for t in rows]),
                                 float(np.nanmedian(settle)) if settle else float("nan")))

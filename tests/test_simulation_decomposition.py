@@ -89,15 +89,47 @@ def test_deformed_pieces_cover_the_deformed_mesh(tmp_path):
     moved = deform_pieces(pieces, bend)
     assert len(moved) == len(pieces) and moved.record["method"] == "deformed pieces"
     assert moved.record["original"]["cache"] in ("hit", "miss")
-    # a bend of 2 cm over 8 cm: the re-hulled pieces cut the bulging side's chords by ≤ 3 mm
+    # a bend of 2 cm over 8 cm: the L's pieces are its two boxes (18 hull vertices), whose moved
+    # corners cut the bulging side's chords by up to 3.4 mm
     fit = coverage(moved, bent, mesh.faces, tolerance_m=0.003, seed=1)
     stale = coverage(pieces, bent, mesh.faces, tolerance_m=0.003, seed=1)
-    # > 0.99 until the package mirror's update of 2026-12 (numpy 2.4.6, trimesh 5.2.5): 0.952 since, the
-    # largest gap unchanged under 4 mm; why the pieces moved is not yet known
     assert fit.covered_fraction > 0.95 and fit.max_gap_m < 0.004
     assert stale.covered_fraction < 0.9  # the undeformed pieces do not: the check is not vacuous
+    # with the mesh's vertices on each piece moved too, the pieces hold the bent surface whole
+    dense = deform_pieces(pieces, bend, mesh.vertices)
+    exact = coverage(dense, bent, mesh.faces, tolerance_m=0.003, seed=1)
+    assert exact.inside_fraction > 0.999 and exact.max_gap_m < 1e-9
+    assert dense.record["surface_vertices_taken"] >= len(mesh.vertices)
+    assert dense.record["hull_vertices"] > moved.record["hull_vertices"]
     with pytest.raises(Exception, match="must map"):
         deform_pieces(pieces, lambda p: p[:, :2])
+
+
+def test_moved_pieces_carry_a_bump_under_a_finger(tmp_path):
+    """A 2 mm bump 5 mm wide on a box's face, the scale of an attack under a pad: the pieces'
+    own corners do not see it, the pieces with the face's vertices do (the height of the
+    collision shape over the bump's centre)."""
+    mesh = trimesh.creation.box(extents=(0.06, 0.06, 0.04))
+    for _ in range(4):
+        mesh = mesh.subdivide()
+    pieces = decompose(mesh.vertices, mesh.faces, "fast", cache_dir=tmp_path)
+
+    def bump(points):
+        r2 = (points[:, 0] ** 2 + points[:, 1] ** 2) / 0.005**2
+        out = points.copy()
+        out[:, 2] += 0.002 * np.exp(-r2) * (points[:, 2] > 0.015)
+        return out
+
+    def height_over_centre(shape):
+        """The top of the shape on the line x = y = 0: each piece's is its lowest upward plane there."""
+        tops = []
+        for h in shape.halfspaces:
+            up = h[:, 2] > 1e-9
+            tops.append((-h[up, 3] / h[up, 2]).min())
+        return max(tops)
+
+    assert height_over_centre(deform_pieces(pieces, bump)) == pytest.approx(0.02, abs=1e-6)
+    assert height_over_centre(deform_pieces(pieces, bump, mesh.vertices)) == pytest.approx(0.022, abs=1e-4)
 
 
 def test_hull_points_keep_the_hull():

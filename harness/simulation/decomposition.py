@@ -10,7 +10,12 @@ The settings, coacd's version and the time it took are recorded with the pieces.
 An adversarial mesh keeps its original's vertex correspondence, so it needs no new
 decomposition: :func:`deform_pieces` moves the original pieces' vertices by the same deformation
 (a map defined on all of space) and takes each piece's convex hull again; :func:`coverage` says
-how well the pieces still cover the deformed surface.
+how well the pieces still cover the deformed surface. A piece's hull vertices alone are too few
+to carry an attack's local changes (a piece keeps at most ``max_hull_vertices``: the cracker box
+is two pieces of 128, and a bump of 2 mm under a finger falls between them, so Bullet's contact
+normals on the moved pieces were the original's to 0.1°); given the mesh's vertices, each piece
+also takes those on or within a millimetre of it, so that it is moved as that part of the
+surface is.
 
 coacd aborts the whole process on some inputs (an empty mesh) and returns nonsense for others
 (flat or NaN meshes), so a mesh is checked before and its pieces after, and coacd runs in a
@@ -309,23 +314,34 @@ def _write_cache(path: Path, pieces: tuple[np.ndarray, ...], record: dict) -> No
     atomic_write_bytes(path, buffer.getvalue())
 
 
-def deform_pieces(pieces: ConvexPieces, deform_fn: Callable[[np.ndarray], np.ndarray]) -> ConvexPieces:
+def deform_pieces(pieces: ConvexPieces, deform_fn: Callable[[np.ndarray], np.ndarray],
+                  surface_vertices: np.ndarray | None = None, near_m: float = 0.001) -> ConvexPieces:
     """The pieces of a deformed object without a new decomposition.
 
     ``deform_fn`` maps (n, 3) points to (n, 3) points (a deformation defined on all of space, the
     one that made the adversarial mesh); each piece's vertices are moved by it and the piece
-    becomes their convex hull again. Check the result with :func:`coverage`.
+    becomes their convex hull again. With ``surface_vertices`` (the original mesh's (V, 3)
+    vertices, m), each piece first takes those of them inside it or within ``near_m`` of its
+    faces (module docstring), and keeps every vertex of its new hull. Check the result with
+    :func:`coverage`.
     """
-    points = np.concatenate(pieces.vertices)
+    groups = list(pieces.vertices)
+    if surface_vertices is not None:
+        surface = np.asarray(surface_vertices, dtype=np.float64).reshape(-1, 3)
+        groups = [np.concatenate([v, surface[(surface @ h[:, :3].T + h[:, 3]).max(axis=1) <= near_m]])
+                  for v, h in zip(groups, pieces.halfspaces)]
+    points = np.concatenate(groups)
     moved = np.asarray(deform_fn(points), dtype=np.float64)
     if moved.shape != points.shape or not np.isfinite(moved).all():
         raise ConfigError(f"the deformation must map (n, 3) points to finite (n, 3) points; it returned "
                           f"an array of shape {moved.shape}")
-    split = np.split(moved, np.cumsum([len(v) for v in pieces.vertices])[:-1])
+    split = np.split(moved, np.cumsum([len(v) for v in groups])[:-1])
     out, dropped = _valid_pieces(split)
     if not out:
         raise DecompositionError("the deformation flattened every convex piece of the collision shape")
-    record = {"method": "deformed pieces", "original": dict(pieces.record), "degenerate_pieces_dropped": dropped}
+    record = {"method": "deformed pieces", "original": dict(pieces.record), "degenerate_pieces_dropped": dropped,
+              "surface_vertices_taken": 0 if surface_vertices is None else len(points) - sum(map(len, pieces.vertices)),
+              "hull_vertices": sum(map(len, out))}
     return replace(pieces, vertices=out, record=record)
 
 
