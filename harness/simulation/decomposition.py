@@ -12,10 +12,11 @@ decomposition: :func:`deform_pieces` moves the original pieces' vertices by the 
 (a map defined on all of space) and takes each piece's convex hull again; :func:`coverage` says
 how well the pieces still cover the deformed surface. A piece's hull vertices alone are too few
 to carry an attack's local changes (a piece keeps at most ``max_hull_vertices``: the cracker box
-is two pieces of 128, and a bump of 2 mm under a finger falls between them, so Bullet's contact
-normals on the moved pieces were the original's to 0.1°); given the mesh's vertices, each piece
-also takes those on or within a millimetre of it, so that it is moved as that part of the
-surface is.
+is two pieces of 128, and a bump of 2 mm under a finger falls between them: after a 2 mm
+attack, Bullet's contact normals on the moved pieces were the original's within 1.5°); given the
+mesh's vertices, each piece also takes those on or within a millimetre of it, so that it is moved
+as that part of the surface is. A piece stays convex, so a dent the deformation makes in it is
+bridged.
 
 coacd aborts the whole process on some inputs (an empty mesh) and returns nonsense for others
 (flat or NaN meshes), so a mesh is checked before and its pieces after, and coacd runs in a

@@ -28,8 +28,8 @@ Outcomes: the object's motion relative to the palm from the end of closing to th
 Its motion while the fingers close (from the placed pose to the end of closing) is reported apart
 as ``settle_m`` and ``settle_deg``: a floating object that the fingers meet where their forces
 cannot balance slides or turns into a pose where they can, and then holds. A static contact
-model scores the grasp where it was placed; how far the object had to move before it held is
-what that model's failure looks like in the simulator.
+model scores the grasp where it was placed; these say how far from there the object came to
+rest.
 A trial ends early once the object is ``drop_m`` away (``dropped``; the motion is then what it
 was at that moment). A NaN or a jump of the object's speed (more than ``jump_m_s`` or
 ``jump_rad_s`` in one step) marks the trial ``unstable``: neither success nor failure.
