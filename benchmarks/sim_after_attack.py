@@ -6,7 +6,10 @@ vertices on them, moved by the run's deformation, the original's the same unmove
 attack's own trials; for a run without deformation.npz, coacd on each mesh), at
 the gripper's F_max and at multiples of each grasp's MinGF on the original object: the grip
 force that sufficed before the attack, applied again after it (the attack raises MinGF, so at
-F_max, far above it, most grasps still hold). Beside each success rate, the median of how far
+F_max, far above it, most grasps still hold). A success rate is over the trials that ran: a
+trial whose open jaw starts in the object (the attack's bulge where the grasp's opening was
+tight) or that blew up is counted apart, the number of such trials after the rate. Beside each
+success rate, the median of how far
 the object turned while the fingers closed (``sim_settle_deg``): what the attack does to a grasp
 that the fingers can still save by turning the floating object. Run:
 python benchmarks/sim_after_attack.py RUN_DIR... [--force-factors 1.5 2]
@@ -62,8 +65,8 @@ def load_run(run: Path) -> AttackedRun:
 
 
 def rates(run: Path, pool: TrialPool, factors: list[float]) -> dict:
-    """(success rate, median settle_deg) before and after, at F_max (``None``) and at each
-    factor × original MinGF."""
+    """(success rate over the trials that ran, median settle_deg, trials not run or unstable)
+    before and after, at F_max (``None``) and at each factor × original MinGF."""
     r = load_run(run)
     out = {"run": run.name, "object": r.record["object"]["name"], "grasps": len(r.grasps),
            "budget_mm": r.record["constraints"]["max_vertex_disp_m"] * 1e3}
@@ -72,9 +75,10 @@ def rates(run: Path, pool: TrialPool, factors: list[float]) -> dict:
         out[factor] = []
         for obj, pieces in ((r.original, r.pieces), (r.adversarial, r.moved)):
             rows = sim_metrics(obj, r.grasps, trial, pieces=pieces, pool=pool, min_grip_force_N=r.mingf_N)
-            settle = [t["sim_settle_deg"] for t in rows if t["sim_settle_deg"] is not None]
-            out[factor].append((np.mean([t["sim_success"] for t in rows]),
-                                float(np.nanmedian(settle)) if settle else float("nan")))
+            ran = [t for t in rows if t["sim_outcome"] not in ("start_collision", "unstable")]
+            settle = [t["sim_settle_deg"] for t in ran]
+            out[factor].append((np.mean([t["sim_success"] for t in ran]) if ran else float("nan"),
+                                float(np.nanmedian(settle)) if settle else float("nan"), len(rows) - len(ran)))
     return out
 
 
@@ -86,12 +90,13 @@ def main(argv=None) -> None:
     parser.add_argument("--workers", type=int, default=None)
     args = parser.parse_args(argv)
     columns = ["F_max", *(f"{f:g}× MinGF" for f in args.force_factors)]
-    print(f"{'run':36s} {'grasps':>6s} " + " ".join(f"{c + ': held, settle° before→after':>34s}" for c in columns))
+    print(f"{'run':36s} {'grasps':>6s} " + " ".join(f"{c + ': held (not run), settle° before→after':>40s}" for c in columns))
     with TrialPool(args.workers) as pool:
         for run in args.runs:
             r = rates(run, pool, args.force_factors)
-            cells = [f"{b[0]:4.0%} → {a[0]:4.0%}  {b[1]:5.1f} → {a[1]:5.1f}" for b, a in (r[f] for f in [None, *args.force_factors])]
-            print(f"{r['run']:36s} {r['grasps']:6d} " + " ".join(f"{c:>34s}" for c in cells), flush=True)
+            cells = [f"{b[0]:4.0%}({b[2]}) → {a[0]:4.0%}({a[2]})  {b[1]:4.1f} → {a[1]:4.1f}"
+                     for b, a in (r[f] for f in [None, *args.force_factors])]
+            print(f"{r['run']:36s} {r['grasps']:6d} " + " ".join(f"{c:>40s}" for c in cells), flush=True)
 
 
 if __name__ == "__main__":
