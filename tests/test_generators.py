@@ -1,17 +1,24 @@
 """The antipodal and file generators, and evaluating what they produce."""
 
 import json
+from dataclasses import fields
+from typing import get_type_hints
 
 import numpy as np
 import pytest
 import trimesh
 
+from generators.antipodal import AntipodalSettings
+from generators.hand_optim import HandOptimSettings
+from generators.semgrasp import SemGraspGeneratorSettings
+from generators.three_finger import ThreeFingerSettings
 from harness.collision import GripperCollision
 from harness.errors import ConfigError, GraspFileError, PluginError
 from harness.evaluate import evaluate_grasps
 from harness.generation import make_generator
 from harness.grasps import Contacts, Grasp, GraspSet, save_grasps
 from harness.grippers import get_gripper
+from harness.hands.synthesis import SynthesisSettings
 from harness.objects import load_object
 
 
@@ -65,15 +72,6 @@ def test_bad_generator_settings(soup):
 def test_every_number_setting_refuses_nan_infinity_and_values_below_its_bound(name):
     """NaN compares false with every bound, so it once slipped past them (oversample=NaN reached
     int() as a traceback; -1 was taken). Every real-valued setting of every generator is tried."""
-    from dataclasses import fields
-    from typing import get_type_hints
-
-    from generators.antipodal import AntipodalSettings
-    from generators.hand_optim import HandOptimSettings
-    from generators.semgrasp import SemGraspGeneratorSettings
-    from generators.three_finger import ThreeFingerSettings
-    from harness.hands.synthesis import SynthesisSettings
-
     classes = {"antipodal": [AntipodalSettings], "three-finger": [ThreeFingerSettings],
                "hand-optim": [HandOptimSettings, SynthesisSettings], "semgrasp": [SemGraspGeneratorSettings]}[name]
     tried = 0
