@@ -331,13 +331,13 @@ class AdvGrasp:
         A hand grasp has no trial (a human hand is not a robot in PyBullet): it gets the
         static-hand figures of metrics.md §5 instead, the hand held where it was, and
         ``sim_success`` when the object moved less than the trial's slip limit."""
-        from harness.simulation.decomposition import coverage, decompose, deform_pieces
+        from harness.simulation.decomposition import attack_shapes, coverage, decompose
         from harness.simulation.trials import SMALL_BATCH, TrialPool, sim_metrics
 
         config = self.config
         decomposed = decompose(obj.vertices, obj.faces, config.trial.coacd, where=obj.name)
-        pieces = deform_pieces(decomposed, lambda points: points, obj.vertices)
-        moved = deform_pieces(decomposed, lambda points: deformation.displace_points(params, points), obj.vertices)
+        pieces, moved = attack_shapes(decomposed, obj.vertices,
+                                      lambda points: deformation.displace_points(params, points))
         cover = coverage(moved, adversarial.vertices, adversarial.faces)
         record["simulation"] = {"settings": asdict(config.trial), "pieces": len(pieces),
                                 "decomposition": dict(decomposed.record), "hull_vertices": moved.record["hull_vertices"],

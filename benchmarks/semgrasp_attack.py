@@ -32,10 +32,9 @@ INSTRUCTIONS = ("pinch the top with the thumb and the index finger", "grab it by
 def one_run(job: tuple) -> dict:
     name, instruction, n, iterations, seed, checkpoint, out = job
     from attacks.recipe import AdvGrasp, AttackConfig, GeneratorSpec
+    from harness.errors import AdvGraspError
     from harness.generation import make_generator
     from harness.objects import load_object
-
-    from harness.errors import AdvGraspError
 
     obj = load_object(name)
     settings = {"checkpoint": checkpoint} if checkpoint else {}

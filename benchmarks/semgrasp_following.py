@@ -88,7 +88,8 @@ def plausibility(obj, grasps, pieces) -> dict[str, list[float]]:
     rows = []
     for g in grasps:
         hand, vertices = grasp_hand(g)
-        rows.append(hand_plausibility(obj, vertices, hand.closed.vertices(vertices), hand.closed.faces, pieces).row())
+        rows.append(hand_plausibility(obj, vertices, hand.closed.vertices(vertices), hand.closed.faces, pieces,
+                                       long_run=False).row())
     return {k: [r[k] for r in rows] for k in PLAUSIBILITY}
 
 

@@ -37,7 +37,8 @@ COLUMNS = ("mpvpe_mm", "penetration_depth_cm", "intersection_volume_cm3", "sim_d
 
 def plausibility(hand, objects: dict, names: list[str], vertices: np.ndarray) -> dict[str, float]:
     """Mean PD, SIV and SD of hands (N, V, 3) m on the objects ``names`` (N,)."""
-    rows = [hand_plausibility(objects[n][0], v, hand.closed.vertices(v), hand.closed.faces, objects[n][1]).row()
+    rows = [hand_plausibility(objects[n][0], v, hand.closed.vertices(v), hand.closed.faces, objects[n][1],
+                              long_run=False).row()
             for n, v in zip(names, vertices)]
     return {k: float(np.mean([r[k] for r in rows])) for k in COLUMNS[1:]}
 

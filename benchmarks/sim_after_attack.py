@@ -27,7 +27,7 @@ import numpy as np
 from attacks.rundir import DEFORMATION, RunDirectory
 from harness.grasps import Grasp, load_grasps
 from harness.objects import GraspObject, load_object
-from harness.simulation.decomposition import ConvexPieces, decompose, deform_pieces
+from harness.simulation.decomposition import ConvexPieces, attack_shapes, decompose
 from harness.simulation.trial import TrialSettings
 from harness.simulation.trials import TrialPool, sim_metrics
 
@@ -57,8 +57,8 @@ def load_run(run: Path) -> AttackedRun:
     pieces = decompose(original.vertices, original.faces, coacd, where=original.name)
     if (run / DEFORMATION).is_file():
         deformation, params = RunDirectory(run).read_deformation(original.vertices, original.faces)
-        moved = deform_pieces(pieces, lambda points: deformation.displace_points(params, points), original.vertices)
-        pieces = deform_pieces(pieces, lambda points: points, original.vertices)
+        pieces, moved = attack_shapes(pieces, original.vertices,
+                                      lambda points: deformation.displace_points(params, points))
     else:
         moved = decompose(adversarial.vertices, adversarial.faces, coacd, where=f"{run.name} adversarial")
     return AttackedRun(record, original, adversarial, grasps, [attacked[g.id] for g in grasps], pieces, moved)

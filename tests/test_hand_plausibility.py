@@ -67,3 +67,5 @@ def test_simulation_displacement_of_a_held_and_a_dropped_object(cube, tmp_path):
     both = hand_plausibility(obj, away.vertices, away.vertices, away.faces, pieces)  # one simulation for both
     assert both.sim_displacement_cm == sim_displacement_cm(obj, pieces, away.vertices, away.faces)
     assert both.sim_displacement_2s_cm == sim_displacement_2s_cm(obj, pieces, away.vertices, away.faces)
+    short = hand_plausibility(obj, away.vertices, away.vertices, away.faces, pieces, long_run=False)
+    assert short.sim_displacement_cm == both.sim_displacement_cm and np.isnan(short.sim_displacement_2s_cm)

@@ -9,7 +9,8 @@ from scipy.spatial import ConvexHull
 
 from harness.simulation import decomposition
 from harness.simulation.decomposition import (
-    PRESETS, CoacdSettings, DecompositionError, coverage, decompose, deform_pieces, hull_points, mesh_hash,
+    PRESETS, CoacdSettings, DecompositionError, attack_shapes, coverage, decompose, deform_pieces, hull_points,
+    mesh_hash,
 )
 
 
@@ -130,6 +131,9 @@ def test_moved_pieces_carry_a_bump_under_a_finger(tmp_path):
 
     assert height_over_centre(deform_pieces(pieces, bump)) == pytest.approx(0.02, abs=1e-6)
     assert height_over_centre(deform_pieces(pieces, bump, mesh.vertices)) == pytest.approx(0.022, abs=1e-4)
+    before, after = attack_shapes(pieces, mesh.vertices, bump)  # as the attack's trials make them
+    assert height_over_centre(before) == pytest.approx(0.02, abs=1e-6)
+    assert height_over_centre(after) == pytest.approx(0.022, abs=1e-4)
 
 
 def test_hull_points_keep_the_hull():

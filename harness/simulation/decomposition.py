@@ -346,6 +346,15 @@ def deform_pieces(pieces: ConvexPieces, deform_fn: Callable[[np.ndarray], np.nda
     return replace(pieces, vertices=out, record=record)
 
 
+def attack_shapes(pieces: ConvexPieces, surface_vertices: np.ndarray,
+                  deform_fn: Callable[[np.ndarray], np.ndarray]) -> tuple[ConvexPieces, ConvexPieces]:
+    """The original's and the adversarial object's collision shapes for a before/after trial:
+    the original's ``pieces`` with its mesh's (V, 3) vertices on them, unmoved and moved by the
+    deformation (:func:`deform_pieces`), so that the two differ by the attack alone."""
+    return (deform_pieces(pieces, lambda points: points, surface_vertices),
+            deform_pieces(pieces, deform_fn, surface_vertices))
+
+
 @dataclass(frozen=True)
 class Coverage:
     """How well convex pieces cover a surface (sampled).

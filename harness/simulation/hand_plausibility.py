@@ -123,12 +123,16 @@ def sim_displacement_2s_cm(obj: GraspObject, pieces: ConvexPieces, closed_hand_v
 
 
 def hand_plausibility(obj: GraspObject, hand_vertices: np.ndarray, closed_hand_vertices: np.ndarray,
-                      closed_hand_faces: np.ndarray, pieces: ConvexPieces | None = None) -> HandPlausibility:
+                      closed_hand_faces: np.ndarray, pieces: ConvexPieces | None = None,
+                      long_run: bool = True) -> HandPlausibility:
     """All of metrics.md §5's hand figures of one grasp (the pieces decomposed and cached when
-    not given)."""
+    not given); ``long_run=False`` leaves out the 2 s displacement (NaN), a fourteenth of the
+    simulation, for callers that compare with the papers' 35-step SD alone."""
     pieces = pieces if pieces is not None else decompose(obj.vertices, obj.faces, where=obj.name)
     # the first 35 steps of the 2 s run are the 35-step test: one simulation gives both
-    short, long = _displacements_cm(obj, pieces, closed_hand_vertices, closed_hand_faces, (SD_STEPS, SD_LONG_STEPS))
+    moved = _displacements_cm(obj, pieces, closed_hand_vertices, closed_hand_faces,
+                              (SD_STEPS, SD_LONG_STEPS) if long_run else (SD_STEPS,))
+    short, long = (*moved, float("nan"))[:2]
     return HandPlausibility(
         penetration_depth_cm(obj, hand_vertices),
         intersection_volume_cm3(obj, closed_hand_vertices, closed_hand_faces),
