@@ -29,6 +29,7 @@ from harness.physics import METRIC_NAMES
 from harness.provenance import environment
 from harness.semantics import SEMANTIC_NAMES
 from harness.simulation.trial import TrialSettings
+from harness.simulation.tally import tally
 
 from .constraints import Budget, SelfIntersectionCheck
 from .deformation import DEFAULT_PADDING, DEFAULT_STAGES, LatticeDeformation
@@ -109,7 +110,8 @@ def summarise(records: Sequence[dict], simulated: bool = False) -> dict:
     """Figures only, no timings: per metric the mean before and after over the attacked grasps,
     and the median of after/before (a grasp broken outright counting as infinite for MinGF), plus
     counts of the grasps that lost closure or can no longer be lifted; for grasps with semantic
-    scores, their means before and after (over the attacked grasps that have one)."""
+    scores, their means before and after (over the attacked grasps that have one); with trials,
+    the success rates and the trials counted apart (:mod:`harness.simulation.tally`)."""
     attacked = [r for r in records if "after" in r]
     out: dict = {"n_grasps": len(records), "n_attacked": len(attacked), "n_skipped": len(records) - len(attacked)}
     if not attacked:
@@ -136,11 +138,10 @@ def summarise(records: Sequence[dict], simulated: bool = False) -> dict:
     out["min_grip_force_N_median_ratio_com_only"] = float(np.median(com))
     if simulated:
         for phase in ("before", "after"):
-            # an unstable trial (the solver blew up) is neither a success nor a failure
-            trials = [r[phase]["sim_success"] for r in attacked
-                      if r[phase].get("sim_success") is not None and not r[phase].get("sim_unstable")]
-            out[f"sim_success_rate_{phase}"] = float(np.mean(trials)) if trials else None
-            out[f"sim_unstable_{phase}"] = int(sum(bool(r[phase].get("sim_unstable")) for r in attacked))
+            counts = tally(r[phase] for r in attacked)
+            out[f"sim_success_rate_{phase}"] = counts.success_rate
+            out[f"sim_unstable_{phase}"] = counts.unstable
+            out[f"sim_not_run_{phase}"] = counts.not_run
     return out
 
 
@@ -349,9 +350,13 @@ class AdvGrasp:
         after = {i: _static_hand(adversarial, grasps[i], moved, config.trial.slip_limit_m) for i in hands}
         if robots:
             attacked = [grasps[i].with_contacts(objective.contacts_before[i]) for i in robots]
+            # both close at the same force: a force factor multiplies the original's MinGF
+            mingf = objective.metrics_before.min_grip_force_N[robots]
             with TrialPool(config.sim_workers or (1 if len(attacked) <= SMALL_BATCH else None)) as pool:
-                before.update(zip(robots, sim_metrics(obj, attacked, config.trial, pieces=pieces, pool=pool)))
-                after.update(zip(robots, sim_metrics(adversarial, attacked, config.trial, pieces=moved, pool=pool)))
+                before.update(zip(robots, sim_metrics(obj, attacked, config.trial, pieces=pieces, pool=pool,
+                                                      min_grip_force_N=mingf)))
+                after.update(zip(robots, sim_metrics(adversarial, attacked, config.trial, pieces=moved, pool=pool,
+                                                     min_grip_force_N=mingf)))
         return before, after
 
     def _check_record(self, problem, params, free, method, shrinks) -> dict:

@@ -8,10 +8,10 @@ the gripper's F_max and at multiples of each grasp's MinGF on the original objec
 force that sufficed before the attack, applied again after it (the attack raises MinGF, so at
 F_max, far above it, most grasps still hold). A success rate is over the trials that ran: a
 trial whose open jaw starts in the object (the attack's bulge where the grasp's opening was
-tight) or that blew up is counted apart, the number of such trials after the rate. Beside each
-success rate, the median of how far
-the object turned while the fingers closed (``sim_settle_deg``): what the attack does to a grasp
-that the fingers can still save by turning the floating object. Run:
+tight) or that blew up is counted apart (:mod:`harness.simulation.tally`), the number of such
+trials after the rate. Beside each success rate, the median of how far the contacts moved over
+the object from the end of closing to the end (``sim_contact_travel_m``, mm): a grasp that the
+attack tilted under a fingertip can still hold by sliding onto a less tilted spot nearby. Run:
 python benchmarks/sim_after_attack.py RUN_DIR... [--force-factors 1.5 2]
 """
 
@@ -28,6 +28,7 @@ from attacks.rundir import DEFORMATION, RunDirectory
 from harness.grasps import Grasp, load_grasps
 from harness.objects import GraspObject, load_object
 from harness.simulation.decomposition import ConvexPieces, attack_shapes, decompose
+from harness.simulation.tally import reached_verdict, tally
 from harness.simulation.trial import TrialSettings
 from harness.simulation.trials import TrialPool, sim_metrics
 
@@ -65,8 +66,8 @@ def load_run(run: Path) -> AttackedRun:
 
 
 def rates(run: Path, pool: TrialPool, factors: list[float]) -> dict:
-    """(success rate over the trials that ran, median settle_deg, trials not run or unstable)
-    before and after, at F_max (``None``) and at each factor × original MinGF."""
+    """(success rate over the trials that ran, their median contact travel in mm, trials counted
+    apart) before and after, at F_max (``None``) and at each factor × original MinGF."""
     r = load_run(run)
     out = {"run": run.name, "object": r.record["object"]["name"], "grasps": len(r.grasps),
            "budget_mm": r.record["constraints"]["max_vertex_disp_m"] * 1e3}
@@ -75,10 +76,12 @@ def rates(run: Path, pool: TrialPool, factors: list[float]) -> dict:
         out[factor] = []
         for obj, pieces in ((r.original, r.pieces), (r.adversarial, r.moved)):
             rows = sim_metrics(obj, r.grasps, trial, pieces=pieces, pool=pool, min_grip_force_N=r.mingf_N)
-            ran = [t for t in rows if t["sim_outcome"] not in ("start_collision", "unstable")]
-            settle = [t["sim_settle_deg"] for t in ran]
-            out[factor].append((np.mean([t["sim_success"] for t in ran]) if ran else float("nan"),
-                                float(np.nanmedian(settle)) if settle else float("nan"), len(rows) - len(ran)))
+            counts = tally(rows)
+            travel = [1e3 * t["sim_contact_travel_m"] for t in rows
+                      if reached_verdict(t["sim_outcome"], t["sim_unstable"])]
+            out[factor].append((float("nan") if counts.success_rate is None else counts.success_rate,
+                                float(np.nanmedian(travel)) if np.isfinite(travel).any() else float("nan"),
+                                counts.unstable + counts.not_run))
     return out
 
 
@@ -90,7 +93,7 @@ def main(argv=None) -> None:
     parser.add_argument("--workers", type=int, default=None)
     args = parser.parse_args(argv)
     columns = ["F_max", *(f"{f:g}× MinGF" for f in args.force_factors)]
-    print(f"{'run':36s} {'grasps':>6s} " + " ".join(f"{c + ': held (not run), settle° before→after':>40s}" for c in columns))
+    print(f"{'run':36s} {'grasps':>6s} " + " ".join(f"{c + ': held (apart), travel mm before→after':>40s}" for c in columns))
     with TrialPool(args.workers) as pool:
         for run in args.runs:
             r = rates(run, pool, args.force_factors)

@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 
 from harness.physics import METRIC_NAMES
+from harness.simulation.tally import NOT_RUN, reached_verdict
 
 from .runs import Run
 
@@ -25,7 +26,8 @@ PHASES = ("before", "after")
 PHYSICAL = tuple(m for m in METRIC_NAMES if m != "force_closure")
 #: metrics.md §7; present only for language-conditioned generators
 SEMANTIC = ("contact_agreement", "text_alignment")
-SIM_NUMBERS = ("sim_slip_m", "sim_rotation_deg", "sim_force_N", "sim_settle_m", "sim_settle_deg")
+SIM_NUMBERS = ("sim_slip_m", "sim_rotation_deg", "sim_force_N", "sim_settle_m", "sim_settle_deg",
+               "sim_contact_travel_m")
 RUN_COLUMNS = ("run", "object", "generator", "gripper", "search", "seed", "budget_mm", "iterations")
 GRASP_COLUMNS = ("grasp", "phase", "attacked", "skipped", "instruction")
 COLUMNS = (*RUN_COLUMNS, *GRASP_COLUMNS, *METRIC_NAMES, "sim_success", "sim_unstable", "sim_outcome",
@@ -116,22 +118,28 @@ def metric_table(long: pd.DataFrame, by: Sequence[str] = GROUP, metrics: Sequenc
 
 
 #: the outcome indicators of a phase (see :func:`outcomes`)
-OUTCOMES = ("sim_success_rate", "force_closure_rate", "held_by_model_rate", "sim_unstable")
+OUTCOMES = ("sim_success_rate", "force_closure_rate", "held_by_model_rate", "sim_unstable", "sim_not_run")
 
 
 def outcomes(pairs: pd.DataFrame, phase: str) -> pd.DataFrame:
     """Per row of :func:`paired`, one phase's outcomes as floats, columns :data:`OUTCOMES`:
-    held in simulation (NaN without a trial or for one that blew up), in force closure, held by
-    the model (:data:`HELD_BY_MODEL`), the trial blew up (0/1)."""
+    held in simulation (NaN without a trial or for one counted apart, as
+    :mod:`harness.simulation.tally` counts), in force closure, held by the model
+    (:data:`HELD_BY_MODEL`), the trial blew up (0/1), the trial could not start (0/1)."""
     trial = pairs[f"sim_success_{phase}"].astype("Float64")
-    unstable = pairs[f"sim_unstable_{phase}"].fillna(False).astype(bool)
+    has_trial = trial.notna().to_numpy(dtype=bool)
+    outcome = [None if pd.isna(o) else o for o in pairs[f"sim_outcome_{phase}"]]
+    unstable = [None if pd.isna(u) else bool(u) for u in pairs[f"sim_unstable_{phase}"]]
+    verdict = np.array([reached_verdict(o, u) for o, u in zip(outcome, unstable)], dtype=bool) & has_trial
+    not_run = np.array([o in NOT_RUN for o in outcome], dtype=bool) & has_trial
     closure = pairs[f"force_closure_{phase}"]
     return pd.DataFrame({
-        "sim_success_rate": trial.where(~unstable).astype("float64"),
+        "sim_success_rate": trial.where(verdict).astype("float64"),
         "force_closure_rate": closure.astype("float64"),
         "held_by_model_rate": (closure & (pairs[f"lift_margin_{phase}"] >= 1)).astype("float64"),
-        "sim_unstable": unstable.astype("float64"),
-    }, columns=list(OUTCOMES))
+        "sim_unstable": (has_trial & ~verdict & ~not_run).astype("float64"),
+        "sim_not_run": not_run.astype("float64"),
+    }, index=pairs.index, columns=list(OUTCOMES))
 
 
 def held(pairs: pd.DataFrame, phase: str) -> pd.Series:
@@ -142,9 +150,10 @@ def held(pairs: pd.DataFrame, phase: str) -> pd.Series:
 
 
 def success_table(long: pd.DataFrame, by: Sequence[str] = GROUP) -> pd.DataFrame:
-    """Per group: success rates in simulation (trials that blew up left out and counted in
-    ``n_sim_unstable``), the rate held by the model (:data:`HELD_BY_MODEL`) and the
-    force-closure rate, before and after, with the grasp and trial counts."""
+    """Per group: success rates in simulation (trials that blew up or could not start left out
+    and counted in ``n_sim_unstable`` and ``n_sim_not_run``), the rate held by the model
+    (:data:`HELD_BY_MODEL`) and the force-closure rate, before and after, with the grasp and
+    trial counts."""
     pairs = paired(long)
     keys = group_columns(long, by)
     before, after = (outcomes(pairs, phase).add_suffix(f"_{phase}") for phase in PHASES)
@@ -152,7 +161,8 @@ def success_table(long: pd.DataFrame, by: Sequence[str] = GROUP) -> pd.DataFrame
     out = grouped[[f"{name}_{phase}" for name in OUTCOMES[:3] for phase in PHASES]].mean()
     out["n_grasps"] = grouped.size()
     out["n_sim_trials"] = grouped["sim_success_rate_before"].count() + grouped["sim_success_rate_after"].count()
-    out["n_sim_unstable"] = (grouped["sim_unstable_before"].sum() + grouped["sim_unstable_after"].sum()).astype("int64")
+    for name in ("sim_unstable", "sim_not_run"):
+        out[f"n_{name}"] = (grouped[f"{name}_before"].sum() + grouped[f"{name}_after"].sum()).astype("int64")
     return out
 
 

@@ -19,6 +19,8 @@ from harness.io import json_safe
 from harness.grasps import Contacts, GraspSet, save_grasps
 from harness.objects import load_object
 from harness.physics import METRIC_NAMES
+from harness.simulation.tally import tally
+from harness.simulation.trial import TrialSettings
 
 SPEC = GeneratorSpec("antipodal", {}, 5, 0)
 
@@ -268,11 +270,23 @@ def test_attack_cli_writes_and_resumes(tmp_path):
 
 
 def test_simulated_attack_records_trials_before_and_after(mug, tmp_path):
+    """Both trials of a grasp close at the same force, 1.5 × its original MinGF (not the
+    adversarial object's, which the attack raised), and the summary counts them as the tally does."""
     obj, grasps = mug
-    record = attack(obj, grasps[:3], tmp_path / "run", iterations=20, simulate=True, sim_workers=1)
-    for g in record["grasps"]:
+    record = attack(obj, grasps[:3], tmp_path / "run", iterations=20, simulate=True, sim_workers=1,
+                    trial=TrialSettings(force_factor=1.5))
+    attacked = [g for g in record["grasps"] if "after" in g]
+    assert attacked
+    for g in attacked:
         for phase in ("before", "after"):
-            assert {"sim_success", "sim_slip_m", "sim_rotation_deg", "sim_unstable"} <= set(g[phase])
-    rates = [record["summary"][f"sim_success_rate_{phase}"] for phase in ("before", "after")]
-    assert all(r is None or 0 <= r <= 1 for r in rates)
+            assert {"sim_success", "sim_slip_m", "sim_rotation_deg", "sim_unstable", "sim_outcome"} <= set(g[phase])
+        assert g["before"]["sim_force_N"] == g["after"]["sim_force_N"] == pytest.approx(
+            1.5 * g["before"]["min_grip_force_N"], rel=1e-9)
+    assert any(g["after"]["min_grip_force_N"] != g["before"]["min_grip_force_N"] for g in attacked)
+    for phase in ("before", "after"):
+        counts = tally(g[phase] for g in attacked)
+        summary = record["summary"]
+        assert (summary[f"sim_success_rate_{phase}"], summary[f"sim_unstable_{phase}"],
+                summary[f"sim_not_run_{phase}"]) == (counts.success_rate, counts.unstable, counts.not_run)
+        assert counts.verdicts + counts.unstable + counts.not_run == len(attacked)
     assert record["simulation"]["adversarial_coverage"]["covered_fraction"] > 0.95

@@ -16,6 +16,7 @@ from harness.objects import load_object
 from harness.simulation import trial as trial_module
 from harness.simulation.decomposition import decompose
 from harness.simulation.hands import hand_model
+from harness.simulation.tally import OUTCOMES
 from harness.simulation.trial import HAND_FRICTION, Scene, TrialSettings, World, set_contact_materials
 from harness.simulation.trials import SIM_COLUMNS, TrialPool, sim_metrics, simulate_grasps
 
@@ -113,6 +114,20 @@ def test_the_closing_force_decides_against_the_analytic_min_grip_force(box, cach
     assert strong.force_N == pytest.approx(2 * mingf) and strong.simulated_s == pytest.approx(2.3)
     assert not weak.success and weak.outcome == "dropped" and not weak.unstable
     assert set(strong.row()) == set(SIM_COLUMNS)
+    assert strong.contact_travel_m < 0.0005
+
+
+def test_contacts_travel_over_the_face_as_far_as_the_object_slips(box, cache):
+    """The lift (10 cm in 1 s, minimum jerk) peaks at 5.77 · 0.1 m/s² upwards, so holding the box
+    through it takes (g + 0.577) / g = 1.059 × MinGF. At 1.05× it slides while the lift speeds up
+    and holds again once it slows; the point fingertips' contacts move over the flat face by
+    what the box slid against the palm. At 1.1× nothing slides."""
+    sliding, firm = (simulate_grasps(box, [pinch(0.03)], TrialSettings(force_factor=f), workers=1, cache_dir=cache)[0]
+                     for f in (1.05, 1.1))
+    assert sliding.outcome == firm.outcome == "held"
+    assert sliding.slip_m > 0.0005 and sliding.contact_travel_m == pytest.approx(sliding.slip_m, abs=2e-4)
+    assert firm.slip_m < 1e-4 and firm.contact_travel_m < 1e-4
+    assert sliding.row()["sim_contact_travel_m"] == sliding.contact_travel_m
 
 
 def test_a_jaw_tilted_past_the_friction_cone_turns_the_object_while_it_closes(box, cache):
@@ -207,7 +222,7 @@ def test_other_grippers_run_in_the_simulator(box, cache):
     three = make_generator("three-finger").generate(box, 3, 0).grasps
     results = simulate_grasps(box, three, TrialSettings(force_factor=2.0), workers=1, cache_dir=cache)
     assert len(results) == len(three)
-    assert all(r.outcome in trial_module.OUTCOMES and not r.unstable for r in results)
+    assert all(r.outcome in OUTCOMES and not r.unstable for r in results)
     assert any(r.success for r in results)
 
 

@@ -112,10 +112,18 @@ def print_summary(record: dict, where: str) -> None:
     rows = [{"metric": m, "before": summary.get(f"{m}_before"), "after": summary.get(f"{m}_after"),
              "median after/before": summary.get(f"{m}_median_ratio")} for m in SUMMARY_METRICS]
     print(text_table(rows, ["metric", "before", "after", "median after/before"]))
-    if summary.get("sim_success_rate_before") is not None:
-        print(f"held in simulation: {summary['sim_success_rate_before']:.0%} before, "
-              f"{summary['sim_success_rate_after']:.0%} after")
+    if any(f"sim_success_rate_{phase}" in summary for phase in ("before", "after")):
+        print("held in simulation: " + ", ".join(_held(summary, phase) for phase in ("before", "after")))
     print(f"lost closure: {summary.get('n_lost_closure', 0)}, no longer liftable: {summary.get('n_unliftable_after', 0)}; "
           f"max vertex displacement {d.get('max_vertex_disp_m', 0) * 1e3:.2f} mm, volume change "
           f"{d.get('volume_change', 0):+.2%}, centre of mass moved {d.get('com_shift_m', 0) * 1e3:.2f} mm")
     print(f"run directory: {where}")
+
+
+def _held(summary: dict, phase: str) -> str:
+    """``80% before (1 not run)``: the success rate of a phase and the trials counted apart."""
+    rate = summary.get(f"sim_success_rate_{phase}")
+    text = f"{rate:.0%} {phase}" if rate is not None else f"no trial ran {phase}"
+    apart = [f"{summary[key]} {label}" for key, label in ((f"sim_not_run_{phase}", "not run"),
+                                                         (f"sim_unstable_{phase}", "unstable")) if summary.get(key)]
+    return text + (f" ({', '.join(apart)})" if apart else "")

@@ -25,7 +25,7 @@ from .records import CaseRecord
 
 SCHEMA = "advgrasp.pytest-session/1"
 #: figures (by prefix) for which a larger value is worse; for every other figure larger is better
-LARGER_IS_WORSE = ("min_grip_force_N", "n_lost_closure", "n_unliftable", "n_skipped")
+LARGER_IS_WORSE = ("min_grip_force_N", "n_lost_closure", "n_unliftable", "n_skipped", "sim_unstable", "sim_not_run")
 
 
 @dataclass(frozen=True)

@@ -33,6 +33,7 @@ from harness.grasps import Grasp, GraspSet
 from harness.io import json_safe
 from harness.objects import GraspObject, load_object
 from harness.physics import METRIC_NAMES
+from harness.simulation.tally import tally
 
 from .cases import Case
 from .options import PluginOptions
@@ -257,12 +258,13 @@ def grasps_digest(grasps: Sequence[Grasp]) -> str:
 
 def evaluation_figures(rows: list[dict], simulated: bool) -> dict:
     """An evaluation's summary: each metric's mean over the grasps, the unliftable count and,
-    with trials, the share of grasps held (counted as the attack's summary counts it)."""
+    with trials, the share of grasps held and the trials counted apart (as the attack's summary
+    counts them, :mod:`harness.simulation.tally`)."""
     figures: dict = {"n_grasps": len(rows)}
     for name in METRIC_NAMES:
         figures[f"{name}_mean"] = float(np.mean([float(r[name]) for r in rows])) if rows else None
     figures["n_unliftable"] = int(sum(r["lift_margin"] < 1 for r in rows))
     if simulated:
-        held = [r["sim_success"] for r in rows if r.get("sim_success") is not None]
-        figures["sim_success_rate"] = float(np.mean(held)) if held else None
+        counts = tally(rows)
+        figures.update(sim_success_rate=counts.success_rate, sim_unstable=counts.unstable, sim_not_run=counts.not_run)
     return figures

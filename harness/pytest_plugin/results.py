@@ -64,7 +64,9 @@ class AttackResult(_Figures):
 
     summary : per metric ``{metric}_before``, ``_after`` (means over the attacked grasps) and
         ``_median_ratio``; ``n_attacked``, ``n_lost_closure``, ``n_unliftable_before``/``_after``;
-        ``sim_success_rate_before``/``_after`` when the attack ran trials (``sim=True``)
+        ``sim_success_rate_before``/``_after`` (over the trials that ran to a verdict) and the
+        trials counted apart, ``sim_unstable_*`` and ``sim_not_run_*``, when the attack ran trials
+        (``sim=True``)
     grasps : one record per grasp, metrics before and after
     deformation : how much the object changed (``max_vertex_disp_m``, ``hausdorff_m``, ...)
     run_dir : the run directory (``--advgrasp-report``), else ``None``
@@ -91,7 +93,8 @@ class EvaluationResult(_Figures):
     """Metrics of grasps on an unchanged object.
 
     summary : ``{metric}_mean`` over the grasps, ``n_grasps``, ``n_unliftable`` (lift margin < 1)
-        and, with ``sim=True``, ``sim_success_rate``
+        and, with ``sim=True``, ``sim_success_rate``, ``sim_unstable`` and ``sim_not_run`` (as
+        :mod:`harness.simulation.tally` counts)
     rows : one dict per grasp: its metrics (and ``sim_*`` trial figures)
     """
 

@@ -29,7 +29,10 @@ Its motion while the fingers close (from the placed pose to the end of closing) 
 as ``settle_m`` and ``settle_deg``: a floating object that the fingers meet where their forces
 cannot balance slides or turns into a pose where they can, and then holds. A static contact
 model scores the grasp where it was placed; these say how far from there the object came to
-rest.
+rest. ``contact_travel_m`` is how far the fingers' contacts moved over the object's surface from
+the end of closing to the end (the largest over the finger links touching at both moments): a
+grasp that slides under the load onto a spot where it can hold, within the slip limit, shows it
+there.
 A trial ends early once the object is ``drop_m`` away (``dropped``; the motion is then what it
 was at that moment). A NaN or a jump of the object's speed (more than ``jump_m_s`` or
 ``jump_rad_s`` in one step) marks the trial ``unstable``: neither success nor failure.
@@ -68,8 +71,6 @@ HOLD_TORQUE_NM = 50.0
 HOLD_GAIN = 1.0
 #: how often the object's motion relative to the palm is checked (for an early end), steps
 CHECK_EVERY = 12
-
-OUTCOMES = ("held", "slipped", "dropped", "unstable", "start_collision", "no_force")
 
 
 @dataclass(frozen=True)
@@ -152,6 +153,9 @@ class TrialResult:
         palm carries is one the contact model, which knows only the fingers, does not describe)
     settle_m, settle_deg : the object's motion relative to the palm while the fingers closed,
         m (of the centre of mass) and degrees (NaN when not run)
+    contact_travel_m : how far the contacts moved over the object from the end of closing to
+        the end, m: the largest over the finger links touching at both moments (NaN when none
+        did, or not run)
     detail : what went wrong, where something did
     """
 
@@ -166,13 +170,15 @@ class TrialResult:
     palm_force_N: float = float("nan")
     settle_m: float = float("nan")
     settle_deg: float = float("nan")
+    contact_travel_m: float = float("nan")
     detail: str | None = None
 
     def row(self) -> dict:
         """The ``sim_*`` columns of this trial."""
         return {"sim_success": self.success, "sim_slip_m": self.slip_m, "sim_rotation_deg": self.rotation_deg,
                 "sim_unstable": self.unstable, "sim_outcome": self.outcome, "sim_force_N": self.force_N,
-                "sim_palm_force_N": self.palm_force_N, "sim_settle_m": self.settle_m, "sim_settle_deg": self.settle_deg}
+                "sim_palm_force_N": self.palm_force_N, "sim_settle_m": self.settle_m, "sim_settle_deg": self.settle_deg,
+                "sim_contact_travel_m": self.contact_travel_m}
 
 
 @dataclass(frozen=True, eq=False)
@@ -332,6 +338,7 @@ class World:
             if phase == "lift":
                 tracker.reference = self._relative_pose()
                 tracker.settle = _motion(placed, tracker.reference)
+                tracker.contacts = self._contacts_on_object()
             for i in range(n):
                 if phase != "close":
                     self._move_carriage(phase, (i + 1) / n, shake_axis)
@@ -409,6 +416,23 @@ class World:
         position, orientation = pybullet.getBasePositionAndOrientation(self.object, physicsClientId=c)
         return np.linalg.solve(_matrix(palm[4], palm[5]), _matrix(position, orientation))
 
+    def _contacts_on_object(self) -> dict[int, np.ndarray]:
+        """Per touching finger link, its contact point in the object's frame (3,), m: the
+        normal-force-weighted mean of Bullet's contact points."""
+        c = self.client
+        position, orientation = pybullet.getBasePositionAndOrientation(self.object, physicsClientId=c)
+        to_object = np.linalg.inv(_matrix(position, orientation))
+        points: dict[int, list] = {}
+        for p in pybullet.getContactPoints(self.hand, self.object, physicsClientId=c):
+            if p[3] in self.fingers and p[9] > 0:
+                points.setdefault(p[3], []).append((p[9], p[6]))
+        out = {}
+        for link, hits in points.items():
+            weights = np.array([w for w, _ in hits])
+            world = np.average(np.array([q for _, q in hits]), axis=0, weights=weights)
+            out[link] = to_object[:3, :3] @ world + to_object[:3, 3]
+        return out
+
     def _finish(self, spec: TrialSpec, tracker: "_Tracker", steps: int, outcome: str | None) -> TrialResult:
         s = self.settings
         slip, turn = _motion(tracker.reference, self._relative_pose())
@@ -418,25 +442,28 @@ class World:
         outcome = outcome or ("held" if held else "slipped")
         palm = sum(p[9] for p in pybullet.getContactPoints(self.hand, self.object, linkIndexA=self.palm,
                                                             physicsClientId=self.client))
+        end = self._contacts_on_object()
+        moved = [np.linalg.norm(end[link] - point) for link, point in tracker.contacts.items() if link in end]
         return self._result(spec, outcome, slip, turn, steps * s.time_step_s, None, success=outcome == "held",
-                            palm_force_N=palm, settle=tracker.settle)
+                            palm_force_N=palm, settle=tracker.settle, travel=max(moved, default=np.nan))
 
     def _result(self, spec, outcome, slip, turn, simulated, detail, success=False, palm_force_N=np.nan,
-                settle=(np.nan, np.nan)) -> TrialResult:
+                settle=(np.nan, np.nan), travel=np.nan) -> TrialResult:
         return TrialResult(spec.grasp_id, bool(success), float(slip), float(turn), outcome == "unstable", outcome,
                            float(spec.force_N), float(simulated), float(palm_force_N), float(settle[0]),
-                           float(settle[1]), detail)
+                           float(settle[1]), float(travel), detail)
 
 
 class _Tracker:
     """Watches the object's velocity for NaNs and jumps; holds the reference relative pose (the
-    end of closing) and the motion that led to it."""
+    end of closing), the motion that led to it and the contacts there."""
 
     def __init__(self, settings: TrialSettings):
         self.settings = settings
         self.last: tuple[tuple, tuple] | None = None
         self.reference = np.eye(4)
         self.settle = (np.nan, np.nan)
+        self.contacts: dict[int, np.ndarray] = {}
 
     def jump(self, v: tuple, w: tuple) -> str | None:
         s = self.settings

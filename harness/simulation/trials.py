@@ -46,7 +46,7 @@ CHUNK = 4
 SMALL_BATCH = 16
 
 SIM_COLUMNS = ("sim_success", "sim_slip_m", "sim_rotation_deg", "sim_unstable", "sim_outcome", "sim_force_N",
-               "sim_palm_force_N", "sim_settle_m", "sim_settle_deg")
+               "sim_palm_force_N", "sim_settle_m", "sim_settle_deg", "sim_contact_travel_m")
 
 
 def simulate_grasps(
