@@ -92,7 +92,7 @@ def test_descent_lowers_the_energy_and_keeps_joint_limits(fitter):
     target = pads(fitter.hand, "pinch")
     weights = fitter.settings.weights
     with torch.no_grad():
-        terms = fitter.energies(target, fitter._allowance(target), start, torch.as_tensor(goals))
+        terms = fitter.energies(target, fitter._allowance(target), fitter._press(m), start, torch.as_tensor(goals))
         before = sum(getattr(weights, k) * v for k, v in terms.items())
     pose, terms = fitter.fit(m, goals, start)
     after = sum(getattr(weights, k) * v for k, v in terms.items())
@@ -101,3 +101,22 @@ def test_descent_lowers_the_energy_and_keeps_joint_limits(fitter):
     assert np.all(pose.dofs.numpy() >= hand.lower - 1e-12) and np.all(pose.dofs.numpy() <= hand.upper + 1e-12)
     again, _ = fitter.fit(m, goals, start)  # deterministic
     assert torch.equal(again.dofs, pose.dofs) and torch.equal(again.translation, pose.translation)
+
+
+def test_a_power_grasps_palm_aims_to_stay_off_and_the_pads_to_press_in(fitter):
+    """Each target region's closest vertex aims at its own depth: the pads ``press_m`` in, a
+    power grasp's palm ``palm_gap_m`` off (inside the 3 mm within which it still touches)."""
+    from harness.hands import energies
+
+    s = fitter.settings
+    power, pinch = manner("power"), manner("pinch")
+    assert fitter._press(pinch).tolist() == [s.press_m] * len(pinch.targets)
+    press = fitter._press(power)
+    assert press.tolist() == [-s.palm_gap_m] + [s.press_m] * (len(power.targets) - 1)
+    assert 0 < s.palm_gap_m < 0.003
+    deep = torch.tensor([[0.02, 0.03]], dtype=torch.float64)  # two more vertices, far off
+    at_aim = [torch.cat([-p.reshape(1, 1), deep], dim=1) for p in press]
+    assert energies.touch(at_aim, press, temperature_m=1e-5).item() == pytest.approx(0.0, abs=1e-6)
+    palm_on_surface = [torch.cat([torch.zeros(1, 1, dtype=torch.float64), deep], dim=1)] + at_aim[1:]
+    assert energies.touch(palm_on_surface, press, temperature_m=1e-5).item() == pytest.approx(
+        (s.palm_gap_m * energies.MM) ** 2, rel=1e-3)

@@ -22,10 +22,11 @@ def soft_min(values: torch.Tensor, temperature: float, dim: int = -1) -> torch.T
     return -temperature * torch.logsumexp(-values / temperature, dim=dim)
 
 
-def touch(pad_sd: list[torch.Tensor], press_m: float, temperature_m: float = 0.0005) -> torch.Tensor:
-    """Each pad touches, pressed in by ``press_m``: Σ_k (softmin_v sd_v + press)², mm².
+def touch(pad_sd: list[torch.Tensor], press_m: torch.Tensor, temperature_m: float = 0.0005) -> torch.Tensor:
+    """Each pad touches, pressed in by ``press_m``: Σ_k (softmin_v sd_v + press_k)², mm².
 
-    pad_sd : one (B, n_k) tensor of the signed distances of pad k's vertices, m
+    pad_sd : one (B, n_k) tensor of the signed distances of pad k's vertices, m; press_m : (K,)
+    how deep each pad aims to press in, m (negative: how far it aims to stay off)
     """
     closest = torch.stack([soft_min(sd, temperature_m) for sd in pad_sd], dim=-1)  # (B, K)
     return ((closest + press_m) * MM).square().sum(dim=-1)

@@ -78,6 +78,14 @@ class SynthesisSettings:
         (benchmarks/hand_synthesis.py, 20 tripod grasps on each of the five YCB objects, all
         below hand-optim's SIV bound either way: going from 1 to 0.5 mm, mean SIV 0.98 → 0.72
         cm³, PD 0.062 → 0.027 cm, SD 0.28 → 0.27 cm)
+    palm_gap_m : how far off the surface the palm aims to stay in a power grasp, m: 2.5 mm, inside
+        the 3 mm at which its vertices still count as touching (:mod:`harness.hands.contacts`).
+        SIV (metrics.md §5) counts the object's surface voxels whose centres the closed hand
+        covers, and those centres lie up to 4 mm outside the surface, so a palm laid on the
+        object covers them without penetrating it. benchmarks/hand_synthesis.py, 20 power
+        grasps per object, 0 → 2.5 mm: soup can SIV 3.22 → 2.86 cm³, mug 2.71 → 1.68, SD 0.35 →
+        0.34 and 0.38 → 0.35 cm, all in force closure; over the six objects at 2.5 mm, SIV 1.66
+        cm³ (2.35 at stop 12's settings) and SD 0.40 cm
     pad_allowance_m : how deep a pad vertex may be inside before it is penalised, m
     clearance_m : how far the parts a manner keeps off stay from the surface, m
     footprint_m : the height within which skin counts as near the surface (the footprint), m
@@ -94,6 +102,7 @@ class SynthesisSettings:
     lr_rotation: float = 0.02
     lr_dofs: float = 0.03
     press_m: float = 0.0005
+    palm_gap_m: float = 0.0025
     pad_allowance_m: float = 0.0015
     clearance_m: float = 0.005
     footprint_m: float = 0.004
@@ -104,7 +113,7 @@ class SynthesisSettings:
 
     def __post_init__(self) -> None:
         require_at_least(self, {"restarts": 1, "steps": 1, "lr_translation_m": 0, "lr_rotation": 0, "lr_dofs": 0,
-                                "press_m": 0, "pad_allowance_m": 0, "clearance_m": 0, "footprint_m": 0,
+                                "press_m": 0, "palm_gap_m": 0, "pad_allowance_m": 0, "clearance_m": 0, "footprint_m": 0,
                                 "finger_gap_m": 0, "forearm_radius_m": 0, "approach_jitter_rad": 0})
         if not 0 <= self.target_fraction <= 1:
             raise ConfigError("target_fraction must be in [0, 1]")
@@ -345,6 +354,14 @@ class HandFitter:
             allowance[ids] = self.settings.pad_allowance_m
         return allowance
 
+    def _press(self, manner: Manner) -> torch.Tensor:
+        """(K,) how deep each target region aims to press in, m; a power grasp's palm aims to
+        stay ``palm_gap_m`` off instead."""
+        press = torch.full((len(manner.targets),), self.settings.press_m, dtype=torch.float64)
+        if manner.wraps:
+            press[0] = -self.settings.palm_gap_m
+        return press
+
     def fit(self, manner: Manner, goals: np.ndarray, start: HandPose) -> tuple[HandPose, dict[str, np.ndarray]]:
         """Descend from ``start``; returns the final poses and each energy term's final value (B,).
 
@@ -368,14 +385,14 @@ class HandFitter:
                                       {"params": [dofs], "lr": s.lr_dofs}])
         goals = torch.as_tensor(goals_np)
         target = pads(self.hand, manner.name)
-        allowance = self._allowance(target)
+        allowance, press = self._allowance(target), self._press(manner)
         target_steps = int(s.target_fraction * s.steps)
         terms: dict[str, torch.Tensor] = {}
         for step in range(s.steps):
             optimiser.zero_grad()
             pose = HandPose(rotation_from_6d(rot), trans, dofs)
             fade = max(0.0, 1.0 - step / target_steps) if target_steps else 0.0
-            terms = self.energies(target, allowance, pose, goals)
+            terms = self.energies(target, allowance, press, pose, goals)
             total = w.total(terms, fade).sum()
             total.backward()
             optimiser.step()
@@ -384,7 +401,7 @@ class HandFitter:
         pose = HandPose(rotation_from_6d(rot).detach(), trans.detach(), dofs.detach())
         return pose, {name: value.detach().numpy() for name, value in terms.items()}
 
-    def energies(self, target: Pads, allowance: torch.Tensor, pose: HandPose, goals: torch.Tensor
+    def energies(self, target: Pads, allowance: torch.Tensor, press: torch.Tensor, pose: HandPose, goals: torch.Tensor
                  ) -> dict[str, torch.Tensor]:
         """Every energy term of a batch of poses, (B,) each (module docstring, step 3)."""
         s = self.settings
@@ -396,7 +413,7 @@ class HandFitter:
         forearm = pose.translation[:, None] + self._forearm @ pose.rotation.transpose(1, 2)
         return {
             "target": energies.target(centres[:, :goals.shape[1]], goals),
-            "touch": energies.touch([sd[:, ids] for ids in target.regions], s.press_m),
+            "touch": energies.touch([sd[:, ids] for ids in target.regions], press),
             "align": energies.align(target.normals(v), self.field.normal(centres)),
             "penetration": energies.penetration(sd, allowance),
             "clearance": energies.clearance(sd, target.clear, s.clearance_m),
