@@ -30,8 +30,8 @@ def reached_verdict(outcome: str | None, unstable: bool | None = None) -> bool:
 class TrialTally:
     """How trials ended.
 
-    success_rate : the share held among the ``verdicts`` trials that ran to a verdict (None
-        when none did)
+    success_rate : the share held among the trials that reached a verdict (None when none did)
+    verdicts : how many trials reached one
     unstable : trials where the solver blew up
     not_run : trials that could not start (start collision, no force)
     """
@@ -45,8 +45,7 @@ class TrialTally:
 def tally(records: Iterable[dict]) -> TrialTally:
     """The tally of trial records (each a grasp's ``sim_*`` keys; records without a trial,
     ``sim_success`` missing or None, are left out)."""
-    held = unstable = not_run = 0
-    verdicts = 0
+    held = verdicts = unstable = not_run = 0
     for r in records:
         if r.get("sim_success") is None:
             continue
