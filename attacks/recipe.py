@@ -111,7 +111,8 @@ def summarise(records: Sequence[dict], simulated: bool = False) -> dict:
     and the median of after/before (a grasp broken outright counting as infinite for MinGF), plus
     counts of the grasps that lost closure or can no longer be lifted; for grasps with semantic
     scores, their means before and after (over the attacked grasps that have one); with trials,
-    the success rates and the trials counted apart (:mod:`harness.simulation.tally`)."""
+    the success rates with the trials that blew up or could not start
+    (:mod:`harness.simulation.tally`)."""
     attacked = [r for r in records if "after" in r]
     out: dict = {"n_grasps": len(records), "n_attacked": len(attacked), "n_skipped": len(records) - len(attacked)}
     if not attacked:

@@ -6,10 +6,10 @@ vertices on them, moved by the run's deformation, the original's the same unmove
 attack's own trials; for a run without deformation.npz, coacd on each mesh), at
 the gripper's F_max and at multiples of each grasp's MinGF on the original object: the grip
 force that sufficed before the attack, applied again after it (the attack raises MinGF, so at
-F_max, far above it, most grasps still hold). A success rate is over the trials that ran: a
-trial whose open jaw starts in the object (the attack's bulge where the grasp's opening was
-tight) or that blew up is counted apart (:mod:`harness.simulation.tally`), the number of such
-trials after the rate. Beside each success rate, the median of how far the contacts moved over
+F_max, far above it, most grasps still hold). Success rates as :mod:`harness.simulation.tally`
+counts them: a trial whose open jaw starts in the object (the attack's bulge where the grasp's
+opening was tight) is a failure, one that blew up is left out; the number of each such trial
+after the rate. Beside each success rate, the median of how far the contacts moved over
 the object from the end of closing to the end (``sim_contact_travel_m``, mm): a grasp that the
 attack tilted under a fingertip can still hold by sliding onto a less tilted spot nearby. Run:
 python benchmarks/sim_after_attack.py RUN_DIR... [--force-factors 1.5 2]

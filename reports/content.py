@@ -83,9 +83,9 @@ def report_content(run_set: RunSet) -> ReportContent:
         Table("table-objects", "Per generator and object", medians, headline_table(long), summary=True),
         Table("table-metrics", "Every metric before and after", medians, metric_table(long)),
         Table("table-success", "Success rates",
-              "Fractions of the attacked grasps; trials that blew up (n_sim_unstable) or could not start "
-              "(n_sim_not_run: the open hand inside the object, or no force to close at) are neither success "
-              "nor failure and are counted apart.", success_table(long)),
+              "Fractions of the attacked grasps; trials that blew up (n_sim_unstable) are neither success "
+              "nor failure and are counted apart; trials that could not start (n_sim_not_run: the open hand "
+              "inside the object, or no force to close at) are failures, counted too.", success_table(long)),
         Table("table-deformation", "Deformation (how visible the attack is)",
               "Per run, metrics.md §6: lengths in mm; Hausdorff and Chamfer from surface samples (they "
               "underestimate); volume change relative.", deformation_table(runs)),

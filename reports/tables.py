@@ -123,9 +123,9 @@ OUTCOMES = ("sim_success_rate", "force_closure_rate", "held_by_model_rate", "sim
 
 def outcomes(pairs: pd.DataFrame, phase: str) -> pd.DataFrame:
     """Per row of :func:`paired`, one phase's outcomes as floats, columns :data:`OUTCOMES`:
-    held in simulation (NaN without a trial or for one counted apart, as
-    :mod:`harness.simulation.tally` counts), in force closure, held by the model
-    (:data:`HELD_BY_MODEL`), the trial blew up (0/1), the trial could not start (0/1)."""
+    held in simulation (NaN without a trial or for one that blew up; a trial that could not
+    start is a failure, as :mod:`harness.simulation.tally` counts), in force closure, held by the
+    model (:data:`HELD_BY_MODEL`), the trial blew up (0/1), the trial could not start (0/1)."""
     trial = pairs[f"sim_success_{phase}"].astype("Float64")
     has_trial = trial.notna().to_numpy(dtype=bool)
     outcome = [None if pd.isna(o) else o for o in pairs[f"sim_outcome_{phase}"]]
@@ -134,7 +134,7 @@ def outcomes(pairs: pd.DataFrame, phase: str) -> pd.DataFrame:
     not_run = np.array([o in NOT_RUN for o in outcome], dtype=bool) & has_trial
     closure = pairs[f"force_closure_{phase}"]
     return pd.DataFrame({
-        "sim_success_rate": trial.where(verdict).astype("float64"),
+        "sim_success_rate": trial.where(verdict | not_run).astype("float64"),
         "force_closure_rate": closure.astype("float64"),
         "held_by_model_rate": (closure & (pairs[f"lift_margin_{phase}"] >= 1)).astype("float64"),
         "sim_unstable": (has_trial & ~verdict & ~not_run).astype("float64"),
@@ -150,10 +150,10 @@ def held(pairs: pd.DataFrame, phase: str) -> pd.Series:
 
 
 def success_table(long: pd.DataFrame, by: Sequence[str] = GROUP) -> pd.DataFrame:
-    """Per group: success rates in simulation (trials that blew up or could not start left out
-    and counted in ``n_sim_unstable`` and ``n_sim_not_run``), the rate held by the model
-    (:data:`HELD_BY_MODEL`) and the force-closure rate, before and after, with the grasp and
-    trial counts."""
+    """Per group: success rates in simulation (trials that blew up left out and counted in
+    ``n_sim_unstable``; those that could not start are failures, counted in ``n_sim_not_run``),
+    the rate held by the model (:data:`HELD_BY_MODEL`) and the force-closure rate, before and
+    after, with the grasp and trial counts."""
     pairs = paired(long)
     keys = group_columns(long, by)
     before, after = (outcomes(pairs, phase).add_suffix(f"_{phase}") for phase in PHASES)

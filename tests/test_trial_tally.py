@@ -1,5 +1,5 @@
-"""Every place that states a simulated success rate counts the same trials the same way: over
-the trials that reached a verdict, with those that blew up or could not start counted apart."""
+"""Every place that states a simulated success rate counts the same trials the same way: the
+trials that blew up left out and counted apart, those that could not start counted as failures."""
 
 import pandas as pd
 import pytest
@@ -16,7 +16,7 @@ def trial(outcome, success=None, unstable=False):
             "sim_outcome": outcome}
 
 
-#: held 2 of the 4 that ran to a verdict; one blew up, one started in collision, one had no force
+#: held 2 of 6 that did not blow up (4 judged, one started in collision, one had no force)
 TRIALS = [trial("held"), trial("slipped"), trial("dropped"), trial("held"), trial("unstable", False, True),
           trial("start_collision"), trial("no_force")]
 #: a static-hand check (no outcome) that held, and a record without a trial
@@ -30,8 +30,9 @@ def metrics(lift_margin=2.0):
 def test_the_tally_counts_verdicts_and_keeps_the_rest_apart():
     counts = tally(TRIALS + OTHERS)
     assert (counts.verdicts, counts.unstable, counts.not_run) == (5, 1, 2)
-    assert counts.success_rate == pytest.approx(3 / 5)
-    assert tally([trial("unstable", False, True), trial("start_collision")]).success_rate is None
+    assert counts.success_rate == pytest.approx(3 / 7)  # the static-hand check held too
+    assert tally([trial("unstable", False, True), trial("start_collision")]).success_rate == 0.0
+    assert tally([trial("unstable", False, True)]).success_rate is None
     # a results file from before outcomes were recorded: the unstable flag decides
     assert tally([{"sim_success": False, "sim_unstable": True}, {"sim_success": True}]).success_rate == 1.0
 

@@ -121,7 +121,8 @@ def print_summary(record: dict, where: str) -> None:
 
 
 def _held(summary: dict, phase: str) -> str:
-    """``80% before (1 not run)``: the success rate of a phase and the trials counted apart."""
+    """``80% before (1 not run)``: the success rate of a phase, with the trials that could not
+    start (failures in the rate) and those that blew up (left out of it)."""
     rate = summary.get(f"sim_success_rate_{phase}")
     text = f"{rate:.0%} {phase}" if rate is not None else f"no trial ran {phase}"
     apart = [f"{summary[key]} {label}" for key, label in ((f"sim_not_run_{phase}", "not run"),

@@ -258,8 +258,8 @@ def grasps_digest(grasps: Sequence[Grasp]) -> str:
 
 def evaluation_figures(rows: list[dict], simulated: bool) -> dict:
     """An evaluation's summary: each metric's mean over the grasps, the unliftable count and,
-    with trials, the share of grasps held and the trials counted apart (as the attack's summary
-    counts them, :mod:`harness.simulation.tally`)."""
+    with trials, the share of grasps held, and how many trials blew up or could not start (as
+    the attack's summary counts them, :mod:`harness.simulation.tally`)."""
     figures: dict = {"n_grasps": len(rows)}
     for name in METRIC_NAMES:
         figures[f"{name}_mean"] = float(np.mean([float(r[name]) for r in rows])) if rows else None

@@ -64,8 +64,8 @@ class AttackResult(_Figures):
 
     summary : per metric ``{metric}_before``, ``_after`` (means over the attacked grasps) and
         ``_median_ratio``; ``n_attacked``, ``n_lost_closure``, ``n_unliftable_before``/``_after``;
-        ``sim_success_rate_before``/``_after`` (over the trials that ran to a verdict) and the
-        trials counted apart, ``sim_unstable_*`` and ``sim_not_run_*``, when the attack ran trials
+        ``sim_success_rate_before``/``_after`` (:mod:`harness.simulation.tally`), with
+        ``sim_unstable_*`` and ``sim_not_run_*``, when the attack ran trials
         (``sim=True``)
     grasps : one record per grasp, metrics before and after
     deformation : how much the object changed (``max_vertex_disp_m``, ``hausdorff_m``, ...)

@@ -1,13 +1,16 @@
-"""How a set of trials ended, counted one way by every caller: the attack's summary, the report's
-tables, the pytest plugin and the benchmarks.
+"""How a set of trials ended, counted one way by the attack's summary, the report's tables,
+the suite's tables, the pytest plugin and ``sim_after_attack.py``.
 
-A success rate is over the trials that ran to a verdict (``held``, ``slipped``, ``dropped``).
-The others are neither success nor failure and are counted apart: ``unstable`` (the solver blew
-up) and ``not_run`` (no trial could start: the open hand was already inside the object,
-``start_collision``, or the grasp had no force to close at, ``no_force``). A hand grasp's
-static-hand check has no outcome of its own; its ``sim_success`` is its verdict.
+A success rate is over every trial except those where the solver blew up (``unstable``: the
+simulator's failure, not the grasp's), which are counted apart. A trial that could not start
+counts as a failure and is also counted (``not_run``): the open hand was already inside the
+object (``start_collision``: the grasp cannot be carried out as planned, so a planner whose
+grasps collide, or an attack whose bulge meets the planned opening, must not look better for
+it), or the grasp had no force to close at (``no_force``: MinGF is infinite, no force holds it).
+A hand grasp's static-hand check has no outcome of its own; its ``sim_success`` is its verdict.
+:func:`reached_verdict` tells the trials the simulator judged apart from those it could not start,
+for studies of the physics alone (``sim_agreement.py``).
 """
-
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -30,10 +33,11 @@ def reached_verdict(outcome: str | None, unstable: bool | None = None) -> bool:
 class TrialTally:
     """How trials ended.
 
-    success_rate : the share held among the trials that reached a verdict (None when none did)
-    verdicts : how many trials reached one
-    unstable : trials where the solver blew up
-    not_run : trials that could not start (start collision, no force)
+    success_rate : the share held among the trials that did not blow up, those that could not
+        start counted as failures (None when every trial blew up, or there was none)
+    verdicts : how many trials the simulator judged (held, slipped, dropped)
+    unstable : trials where the solver blew up (left out of the rate)
+    not_run : trials that could not start (start collision, no force; failures in the rate)
     """
 
     success_rate: float | None
@@ -57,4 +61,5 @@ def tally(records: Iterable[dict]) -> TrialTally:
             not_run += 1
         else:
             unstable += 1
-    return TrialTally(held / verdicts if verdicts else None, verdicts, unstable, not_run)
+    counted = verdicts + not_run
+    return TrialTally(held / counted if counted else None, verdicts, unstable, not_run)

@@ -21,7 +21,7 @@ FIGURES = (
     ("lost_closure", "lost closure", "n_lost_closure"),
     ("held_before", "held before", "sim_success_rate_before"),
     ("held_after", "after", "sim_success_rate_after"),
-    # trials that could not start (the open hand inside the object), left out of the rates
+    # trials that could not start (the open hand inside the object): failures in the rates
     ("not_run_before", "not run before", "sim_not_run_before"),
     ("not_run_after", "after", "sim_not_run_after"),
 )
