@@ -10,6 +10,7 @@ import trimesh
 
 from harness.cli.main import main
 from harness.evaluate import evaluate_grasps
+from harness.generation import make_generator
 from harness.grasps import Grasp, GraspSet, save_grasps
 from harness.grippers import get_gripper
 from harness.objects import load_object
@@ -202,6 +203,19 @@ def test_same_seed_same_outcomes_whatever_the_order(box, cache):
 
 
 @pytest.mark.slow
+def test_a_trial_does_not_depend_on_the_trials_before_it_in_the_same_world(cache):
+    """Each trial of a list in one world gives what it gives alone in a fresh one: the contacts
+    the trial before left are broken first (on the mug, a grasp's slip once changed by 0.5 mm
+    with what ran before it; the box's simple contacts did not show it)."""
+    mug = load_object("mug")
+    grasps = list(make_generator("antipodal").generate(mug, 6, 0).grasps)
+    together = simulate_grasps(mug, grasps, workers=1, cache_dir=cache)
+    for grasp, result in zip(grasps, together):
+        alone = simulate_grasps(mug, [grasp], workers=1, cache_dir=cache)[0]
+        assert (alone.outcome, alone.slip_m, alone.rotation_deg) == (result.outcome, result.slip_m, result.rotation_deg)
+
+
+@pytest.mark.slow
 def test_worker_processes_give_the_same_results(box, cache):
     grasps = [pinch(0.03 + 0.002 * i, f"g{i}") for i in range(6)]
     settings = TrialSettings(force_factor=1.5)
@@ -217,7 +231,6 @@ def test_worker_processes_give_the_same_results(box, cache):
 def test_other_grippers_run_in_the_simulator(box, cache):
     two_finger = simulate_grasps(box, [pinch(0.03, "2f85", "robotiq-2f85")], workers=1, cache_dir=cache)[0]
     assert two_finger.success  # 235 N on a 0.3 kg box
-    from harness.generation import make_generator
 
     three = make_generator("three-finger").generate(box, 3, 0).grasps
     results = simulate_grasps(box, three, TrialSettings(force_factor=2.0), workers=1, cache_dir=cache)

@@ -318,6 +318,7 @@ class World:
         s = self.settings = settings or self.scene.settings
         c = self.client
         pybullet.restoreState(self.initial_state, physicsClientId=c)
+        self._forget_contacts()
         self._place(spec)
         pybullet.performCollisionDetection(physicsClientId=c)
         allowed = {link for link, touching in zip(self.fingers, spec.touching) if touching}
@@ -352,6 +353,14 @@ class World:
                     if slip > s.drop_m:
                         return self._finish(spec, tracker, steps, "dropped")
         return self._finish(spec, tracker, steps, None)
+
+    def _forget_contacts(self) -> None:
+        """Break the hand-object contact manifolds that the trial before left: restoreState keeps
+        them, and their warm-start impulses carried into this trial's first steps (a mug grasp
+        slipped 3.19 mm after four others in the same world, 2.66 mm in a fresh one)."""
+        pybullet.resetBasePositionAndOrientation(self.object, [100.0, 100.0, 100.0], [0.0, 0.0, 0.0, 1.0],
+                                                 physicsClientId=self.client)
+        pybullet.performCollisionDetection(physicsClientId=self.client)
 
     def _place(self, spec: TrialSpec) -> None:
         c = self.client
