@@ -66,8 +66,9 @@ def load_run(run: Path) -> AttackedRun:
 
 
 def rates(run: Path, pool: TrialPool, factors: list[float]) -> dict:
-    """(success rate over the trials that ran, their median contact travel in mm, trials counted
-    apart) before and after, at F_max (``None``) and at each factor × original MinGF."""
+    """(success rate as the tally counts it, the median contact travel in mm of the trials the
+    simulator judged, trials that blew up or could not start) before and after, at F_max
+    (``None``) and at each factor × original MinGF."""
     r = load_run(run)
     out = {"run": run.name, "object": r.record["object"]["name"], "grasps": len(r.grasps),
            "budget_mm": r.record["constraints"]["max_vertex_disp_m"] * 1e3}
@@ -93,7 +94,7 @@ def main(argv=None) -> None:
     parser.add_argument("--workers", type=int, default=None)
     args = parser.parse_args(argv)
     columns = ["F_max", *(f"{f:g}× MinGF" for f in args.force_factors)]
-    print(f"{'run':36s} {'grasps':>6s} " + " ".join(f"{c + ': held (apart), travel mm before→after':>40s}" for c in columns))
+    print(f"{'run':36s} {'grasps':>6s} " + " ".join(f"{c + ': held (not run), travel mm before→after':>40s}" for c in columns))
     with TrialPool(args.workers) as pool:
         for run in args.runs:
             r = rates(run, pool, args.force_factors)
