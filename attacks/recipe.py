@@ -28,6 +28,7 @@ from harness.objects import GraspObject
 from harness.physics import METRIC_NAMES
 from harness.provenance import environment
 from harness.semantics import SEMANTIC_NAMES
+from harness.simulation.decomposition import ATTACK_SHAPES, attack_shapes, coverage
 from harness.simulation.trial import TrialSettings
 from harness.simulation.tally import tally
 
@@ -58,6 +59,10 @@ class AttackConfig:
     checkpoint_every : evaluations between checkpoints
     simulate : validate the attacked grasps in PyBullet on the original and the adversarial
         object (metrics.md §5); trial : the trials' settings; sim_workers : processes for them
+    sim_shape : how the adversarial object's collision shape is made
+        (:func:`harness.simulation.decomposition.attack_shapes`): ``moved`` (the original's
+        pieces, moved; it bridges dents) or ``decomposed`` (a decomposition of its own with the
+        trial's coacd settings; use the ``dents`` preset for one that keeps them)
     """
 
     budget: Budget = field(default_factory=Budget)
@@ -74,10 +79,13 @@ class AttackConfig:
     simulate: bool = False
     trial: TrialSettings = field(default_factory=TrialSettings)
     sim_workers: int | None = None
+    sim_shape: str = "moved"
 
     def __post_init__(self) -> None:
         if int(self.iterations) < 1:
             raise ConfigError(f"iterations must be ≥ 1, not {self.iterations}")
+        if self.sim_shape not in ATTACK_SHAPES:
+            raise ConfigError(f"sim_shape must be one of {', '.join(ATTACK_SHAPES)}, not {self.sim_shape!r}")
         if len(self.schedule.stage_fractions) != len(self.stages):
             fractions = _default_fractions(len(self.stages))
             object.__setattr__(self, "schedule", replace(self.schedule, stage_fractions=fractions))
@@ -326,23 +334,21 @@ class AdvGrasp:
         return np.zeros_like(params), self._check_record(problem, params, True, "no intersection-free result: none", MAX_SHRINKS)
 
     def _simulate(self, obj, adversarial, deformation, params, grasps, objective, record):
-        """Trials of the attacked grasps on both objects. The adversarial object's collision
-        shape is the original's convex pieces, each with the mesh's vertices on it, moved by the
-        same deformation and hulled again; the original's is made the same way without the move,
-        so that the two differ by the attack alone.
+        """Trials of the attacked grasps on both objects, on the collision shapes
+        ``config.sim_shape`` asks for (:func:`~harness.simulation.decomposition.attack_shapes`).
         A hand grasp has no trial (a human hand is not a robot in PyBullet): it gets the
         static-hand figures of metrics.md §5 instead, the hand held where it was, and
         ``sim_success`` when the object moved less than the trial's slip limit."""
-        from harness.simulation.decomposition import attack_shapes, coverage, decompose
         from harness.simulation.trials import SMALL_BATCH, TrialPool, sim_metrics
 
         config = self.config
-        decomposed = decompose(obj.vertices, obj.faces, config.trial.coacd, where=obj.name)
-        pieces, moved = attack_shapes(decomposed, obj.vertices,
-                                      lambda points: deformation.displace_points(params, points))
+        pieces, moved = attack_shapes(obj.vertices, obj.faces, adversarial.vertices,
+                                      lambda points: deformation.displace_points(params, points),
+                                      config.trial.coacd, config.sim_shape, where=obj.name)
         cover = coverage(moved, adversarial.vertices, adversarial.faces)
-        record["simulation"] = {"settings": asdict(config.trial), "pieces": len(pieces),
-                                "decomposition": dict(decomposed.record), "hull_vertices": moved.record["hull_vertices"],
+        record["simulation"] = {"settings": asdict(config.trial), "shape": config.sim_shape,
+                                "pieces": {"before": len(pieces), "after": len(moved)},
+                                "shapes": {"before": dict(pieces.record), "after": dict(moved.record)},
                                 "adversarial_coverage": asdict(cover)}
         ids = objective.attacked.tolist()
         hands = [i for i in ids if grasps[i].gripper == HUMAN_HAND]

@@ -250,6 +250,7 @@ def test_attack_cli_bad_input(tmp_path):
         "too small": (["--budget-m", "0.03"], "too small"),
         "no grasps": (["--grasps", str(empty)], "no grasps to attack"),
         "unknown search": (["--search", "genetic"], "invalid choice"),
+        "unknown shape": (["--sim-shape", "fresh"], "invalid choice"),
     }
     for label, (extra, message) in cases.items():
         result = run_cli("attack", "mug", "--generator", "antipodal", "-n", "3", "--iterations", "5",
@@ -269,12 +270,14 @@ def test_attack_cli_writes_and_resumes(tmp_path):
     assert again.returncode == 0 and again.stdout == first.stdout  # the finished run is read back
 
 
-def test_simulated_attack_records_trials_before_and_after(mug, tmp_path):
+@pytest.mark.parametrize("shape", ["moved", pytest.param("decomposed", marks=pytest.mark.slow)])
+def test_simulated_attack_records_trials_before_and_after(mug, tmp_path, shape):
     """Both trials of a grasp close at the same force, 1.5 × its original MinGF (not the
-    adversarial object's, which the attack raised), and the summary counts them as the tally does."""
+    adversarial object's, which the attack raised), and the summary counts them as the tally does;
+    the adversarial collision shape is made as asked and recorded."""
     obj, grasps = mug
     record = attack(obj, grasps[:3], tmp_path / "run", iterations=20, simulate=True, sim_workers=1,
-                    trial=TrialSettings(force_factor=1.5))
+                    trial=TrialSettings(force_factor=1.5), sim_shape=shape)
     attacked = [g for g in record["grasps"] if "after" in g]
     assert attacked
     for g in attacked:
@@ -289,4 +292,8 @@ def test_simulated_attack_records_trials_before_and_after(mug, tmp_path):
         assert (summary[f"sim_success_rate_{phase}"], summary[f"sim_unstable_{phase}"],
                 summary[f"sim_not_run_{phase}"]) == (counts.success_rate, counts.unstable, counts.not_run)
         assert counts.verdicts + counts.unstable + counts.not_run == len(attacked)
-    assert record["simulation"]["adversarial_coverage"]["covered_fraction"] > 0.95
+    simulation = record["simulation"]
+    assert simulation["adversarial_coverage"]["covered_fraction"] > 0.95 and simulation["shape"] == shape
+    made = simulation["shapes"]["after"]
+    assert (made["method"] == "deformed pieces") == (shape == "moved")
+    assert (made.get("cache") in ("hit", "miss")) == (shape == "decomposed")  # a decomposition of its own

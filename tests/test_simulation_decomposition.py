@@ -7,6 +7,7 @@ import pytest
 import trimesh
 from scipy.spatial import ConvexHull
 
+from harness.errors import ConfigError
 from harness.simulation import decomposition
 from harness.simulation.decomposition import (
     PRESETS, CoacdSettings, DecompositionError, attack_shapes, coverage, decompose, deform_pieces, hull_points,
@@ -106,13 +107,33 @@ def test_deformed_pieces_cover_the_deformed_mesh(tmp_path):
         deform_pieces(pieces, lambda p: p[:, :2])
 
 
+def height_over_centre(shape) -> float:
+    """The top of a collision shape on the vertical line x = y = 0, m: the highest top of the
+    pieces that the line passes through."""
+    tops = []
+    for h in shape.halfspaces:  # rows (a, b, c, d): a x + b y + c z + d ≤ 0 inside
+        up, down, side = h[:, 2] > 1e-9, h[:, 2] < -1e-9, np.abs(h[:, 2]) <= 1e-9
+        if (h[side, 3] > 1e-9).any():
+            continue  # the line misses this piece
+        top, bottom = (-h[up, 3] / h[up, 2]).min(), (-h[down, 3] / h[down, 2]).max()
+        if top >= bottom:
+            tops.append(top)
+    return max(tops)
+
+
+def subdivided_box() -> trimesh.Trimesh:
+    """A 6 × 6 × 4 cm box whose faces are split into 3.75 mm squares (a cage bends them)."""
+    mesh = trimesh.creation.box(extents=(0.06, 0.06, 0.04))
+    for _ in range(4):
+        mesh = mesh.subdivide()
+    return mesh
+
+
 def test_moved_pieces_carry_a_bump_under_a_finger(tmp_path):
     """A 2 mm bump 5 mm wide on a box's face, the scale of an attack under a pad: the pieces'
     own corners do not see it, the pieces with the face's vertices do (the height of the
     collision shape over the bump's centre)."""
-    mesh = trimesh.creation.box(extents=(0.06, 0.06, 0.04))
-    for _ in range(4):
-        mesh = mesh.subdivide()
+    mesh = subdivided_box()
     pieces = decompose(mesh.vertices, mesh.faces, "fast", cache_dir=tmp_path)
 
     def bump(points):
@@ -121,19 +142,38 @@ def test_moved_pieces_carry_a_bump_under_a_finger(tmp_path):
         out[:, 2] += 0.002 * np.exp(-r2) * (points[:, 2] > 0.015)
         return out
 
-    def height_over_centre(shape):
-        """The top of the shape on the line x = y = 0: each piece's is its lowest upward plane there."""
-        tops = []
-        for h in shape.halfspaces:
-            up = h[:, 2] > 1e-9
-            tops.append((-h[up, 3] / h[up, 2]).min())
-        return max(tops)
-
     assert height_over_centre(deform_pieces(pieces, bump)) == pytest.approx(0.02, abs=1e-6)
     assert height_over_centre(deform_pieces(pieces, bump, mesh.vertices)) == pytest.approx(0.022, abs=1e-4)
-    before, after = attack_shapes(pieces, mesh.vertices, bump)  # as the attack's trials make them
+    # as the attack's trials make them
+    before, after = attack_shapes(mesh.vertices, mesh.faces, bump(mesh.vertices), bump, cache_dir=tmp_path)
     assert height_over_centre(before) == pytest.approx(0.02, abs=1e-6)
     assert height_over_centre(after) == pytest.approx(0.022, abs=1e-4)
+
+
+def test_a_dent_under_a_finger_is_bridged_by_moved_pieces_and_kept_by_its_own_decomposition(tmp_path, counted):
+    """A 3 mm dent 8 mm wide in a box's top: the moved pieces stay convex and span it (the top
+    stays at 20 mm, where a finger in Bullet stops); the adversarial mesh decomposed on its own
+    with the ``dents`` preset ends pieces at the dent, whose bottom is then the shape's top."""
+    mesh = subdivided_box()
+
+    def dent(points):
+        out = points.copy()
+        out[:, 2] -= 0.003 * np.exp(-(points[:, 0] ** 2 + points[:, 1] ** 2) / 0.008**2) * (points[:, 2] > 0.015)
+        return out
+
+    dented = dent(mesh.vertices)
+    _, moved = attack_shapes(mesh.vertices, mesh.faces, dented, dent, "dents", cache_dir=tmp_path, where="box")
+    assert height_over_centre(moved) == pytest.approx(0.02, abs=1e-6)
+    assert counted == ["box"]  # the moved shape decomposes only the original
+    before, after = attack_shapes(mesh.vertices, mesh.faces, dented, dent, "dents", "decomposed",
+                                  cache_dir=tmp_path, where="box")
+    assert counted == ["box", "box (adversarial)"]  # the original's pieces came from the cache
+    assert height_over_centre(before) == pytest.approx(0.02, abs=1e-6)
+    assert height_over_centre(after) == pytest.approx(0.017, abs=3e-4)
+    assert after.record["preset"] == "dents" and len(after) > len(before)
+    assert coverage(after, dented, mesh.faces, tolerance_m=0.001).covered_fraction > 0.99
+    with pytest.raises(ConfigError, match="must be one of moved, decomposed"):
+        attack_shapes(mesh.vertices, mesh.faces, dented, dent, shape="fresh")
 
 
 def test_hull_points_keep_the_hull():

@@ -86,6 +86,8 @@ def test_every_combination_is_a_job_with_its_own_key(tmp_path):
         objective = { aggregate = "worst" }
         [simulation]
         force_factor = 2.0
+        shape = "decomposed"
+        coacd = "dents"
     """))
     assert suite.output == tmp_path / "runs" / "grid"
     assert [o.label for o in suite.objects] == ["toys/cube", "a", "b"]
@@ -94,7 +96,10 @@ def test_every_combination_is_a_job_with_its_own_key(tmp_path):
     assert suite.generators[0].instruction is None and suite.generators[1].instruction == "pinch the top"
     assert suite.attacks[1].objective.aggregate == "worst"
     assert suite.simulation.enabled and suite.simulation.trial.force_factor == 2.0
+    assert suite.simulation.trial.coacd == "dents"
     jobs = expand(suite)
+    config = jobs[0].attack.config(jobs[0].budget_m, jobs[0].simulation)
+    assert config.sim_shape == "decomposed" and config.trial.coacd == "dents"
     assert len(jobs) == 3 * 2 * 3
     assert jobs[0].id == "toys_cube.antipodal.annealing.1mm.s3" and jobs[1].object.label == "a"  # objects vary fastest
     assert "a.antipodal-2f85.random.2mm.s3" in {job.id for job in jobs}
@@ -140,6 +145,8 @@ def test_more_mistakes_of_whole_tables(tmp_path):
         "a trial setting": (STUDY + "[simulation]\nforce_factor = 'strong'\n",
                             "simulation.force_factor: expected a number, got 'strong'"),
         "an unknown trial setting": (STUDY + "[simulation]\nforce = 2\n", "simulation.force: unknown key"),
+        "an unknown collision shape": (STUDY + "[simulation]\nshape = 'fresh'\n",
+                                       "simulation.shape: expected one of 'moved', 'decomposed', got 'fresh'"),
         "contradictory trials": (STUDY + "[simulation]\nforce_N = 10\nforce_factor = 2\n",
                                  "simulation: give the closing force in newtons or as a multiple of MinGF, not both"),
         "twice the same label": (STUDY + '[[objects]]\nname = "mug"\n',

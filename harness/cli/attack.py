@@ -9,6 +9,7 @@ from attacks.objective import LIFT_METRICS
 
 from ..generation import make_generator
 from ..grasps import load_grasps
+from ..simulation.decomposition import ATTACK_SHAPES, PRESETS
 from .options import add_object_options, add_settings_option, load_object_from, parse_settings
 from .table import text_table
 
@@ -62,6 +63,12 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--no-sim", action="store_true",
                    help="skip the PyBullet trials of the grasps on the original and the adversarial object")
     g.add_argument("--workers", type=int, metavar="N", help="processes for the trials (default: one per core)")
+    g.add_argument("--sim-shape", choices=ATTACK_SHAPES, default="moved",
+                   help="the adversarial object's collision shape: the original's convex pieces moved by the "
+                        "attack (default; no new decomposition, but a piece bridges a dent) or a decomposition "
+                        "of its own (with --coacd dents it keeps the dents)")
+    g.add_argument("--coacd", choices=list(PRESETS), default="fast",
+                   help="the convex decomposition's preset for the trials (default fast)")
     g.add_argument("--seed", type=int, default=0, metavar="S", help="random seed (default 0)")
     g.add_argument("--fmax", type=float, metavar="N", help="force limit per finger, for grippers advgrasp does not know")
     g.add_argument("--cone-edges", type=int, default=8, metavar="K", help="friction cone edges (default 8)")
@@ -75,6 +82,8 @@ def run_attack(args: argparse.Namespace) -> int:
     from attacks.objective import ObjectiveSettings
     from attacks.recipe import AdvGrasp, AttackConfig, GeneratorSpec
 
+    from ..simulation.trial import TrialSettings
+
     settings = parse_settings(args.settings)
     if args.gripper:
         settings["gripper"] = args.gripper
@@ -85,7 +94,8 @@ def run_attack(args: argparse.Namespace) -> int:
     stages = {"stages": tuple(s.strip() for s in args.stages.split(","))} if args.stages else {}
     config = AttackConfig(budget=Budget(args.budget_m, args.volume_bound), iterations=args.iterations,
                           search=args.search, objective=objective, register=not args.no_register,
-                          replan=not args.no_replan, simulate=not args.no_sim, sim_workers=args.workers, **stages)
+                          replan=not args.no_replan, simulate=not args.no_sim, sim_workers=args.workers,
+                          trial=TrialSettings(coacd=args.coacd), sim_shape=args.sim_shape, **stages)
     instruction = args.instruction
     if args.grasps:
         grasps = list(load_grasps(args.grasps).grasps)[: args.n]

@@ -16,7 +16,9 @@ is two pieces of 128, and a bump of 2 mm under a finger falls between them: afte
 attack, Bullet's contact normals on the moved pieces were the original's within 1.5°); given the
 mesh's vertices, each piece also takes those on or within a millimetre of it, so that it is moved
 as that part of the surface is. A piece stays convex, so a dent the deformation makes in it is
-bridged.
+bridged: a fingertip in Bullet meets the bridge, not the dent's slope. For trials that should
+see dents, :func:`attack_shapes` can instead decompose each mesh afresh (``decomposed``, with
+the ``dents`` preset).
 
 coacd aborts the whole process on some inputs (an empty mesh) and returns nonsense for others
 (flat or NaN meshes), so a mesh is checked before and its pieces after, and coacd runs in a
@@ -102,11 +104,18 @@ class CoacdSettings:
 #: ``fine``: tighter pieces for concave objects (7–50 s): the mug's 12 ``fast`` pieces fill part
 #: of its cavity (1.24× its volume, and rim grasps close on the filling), its 26 ``fine`` ones
 #: do not (1.04×).
+#: ``dents``: pieces that follow an attack's millimetre dents, for the ``decomposed`` shape of
+#: :func:`attack_shapes` (6–160 pieces, 20–150 s a YCB object): on the 5 mm attacks of the YCB
+#: objects its surface stood 0.2–1.2 mm outside the adversarial mesh at the attacked contacts,
+#: where the original's moved ``fast`` pieces stood 1.2–2.2 mm out.
 PRESETS: Mapping[str, CoacdSettings] = {
     "fast": CoacdSettings(threshold=0.07),
     "fine": CoacdSettings(threshold=0.04, max_convex_hull=32, preprocess_resolution=50, resolution=2000,
                           mcts_nodes=20, mcts_iterations=150, mcts_max_depth=3, max_hull_vertices=256),
+    "dents": CoacdSettings(threshold=0.03, max_convex_hull=-1),
 }
+#: How :func:`attack_shapes` makes the adversarial object's collision shape.
+ATTACK_SHAPES = ("moved", "decomposed")
 
 
 @dataclass(frozen=True, eq=False)
@@ -164,7 +173,7 @@ def decompose(
     """The convex pieces of a closed mesh, from the cache or from coacd (then cached).
 
     vertices : (n, 3) float, metres; faces : (f, 3) int, outward winding
-    settings : a preset name (``fast``, ``fine``) or :class:`CoacdSettings`
+    settings : a preset name (``fast``, ``fine``, ``dents``) or :class:`CoacdSettings`
     cache_dir : the folder of cached pieces (default ``cache_folder("coacd")``)
     where : the mesh's name, for messages
 
@@ -346,13 +355,30 @@ def deform_pieces(pieces: ConvexPieces, deform_fn: Callable[[np.ndarray], np.nda
     return replace(pieces, vertices=out, record=record)
 
 
-def attack_shapes(pieces: ConvexPieces, surface_vertices: np.ndarray,
-                  deform_fn: Callable[[np.ndarray], np.ndarray]) -> tuple[ConvexPieces, ConvexPieces]:
-    """The original's and the adversarial object's collision shapes for a before/after trial:
-    the original's ``pieces`` with its mesh's (V, 3) vertices on them, unmoved and moved by the
-    deformation (:func:`deform_pieces`), so that the two differ by the attack alone."""
-    return (deform_pieces(pieces, lambda points: points, surface_vertices),
-            deform_pieces(pieces, deform_fn, surface_vertices))
+def attack_shapes(vertices: np.ndarray, faces: np.ndarray, adversarial_vertices: np.ndarray,
+                  deform_fn: Callable[[np.ndarray], np.ndarray], settings: str | CoacdSettings = "fast",
+                  shape: str = "moved", cache_dir: Path | str | None = None,
+                  where: str = "object") -> tuple[ConvexPieces, ConvexPieces]:
+    """The original's and the adversarial object's collision shapes for a before/after trial.
+
+    vertices (V, 3), faces (F, 3) : the original mesh, m; adversarial_vertices (V, 3) : the
+    adversarial mesh's (same faces), which ``deform_fn`` made from ``vertices``.
+    shape ``moved``: the original's pieces (``settings``) with its mesh's vertices on them,
+    unmoved and moved by the deformation (:func:`deform_pieces`), so that the two differ by the
+    attack alone and the adversarial mesh costs no decomposition; a dent the attack presses into
+    a piece is bridged by the piece's hull. ``decomposed``: each mesh decomposed on its own with
+    ``settings`` (one more coacd run per adversarial mesh, cached like any other): with settings
+    fine enough (the ``dents`` preset) a piece ends at a dent's rim and Bullet's finger can
+    reach its slope.
+    """
+    if shape not in ATTACK_SHAPES:
+        raise ConfigError(f"the adversarial collision shape must be one of {', '.join(ATTACK_SHAPES)}, not {shape!r}")
+    original = decompose(vertices, faces, settings, cache_dir=cache_dir, where=where)
+    if shape == "decomposed":
+        return original, decompose(adversarial_vertices, faces, settings, cache_dir=cache_dir,
+                                   where=f"{where} (adversarial)")
+    return (deform_pieces(original, lambda points: points, vertices),
+            deform_pieces(original, deform_fn, vertices))
 
 
 @dataclass(frozen=True)

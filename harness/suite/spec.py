@@ -27,6 +27,7 @@
 
     [simulation]                 # PyBullet trials before and after (TrialSettings' keys)
     force_factor = 2.0
+    # shape = "decomposed", coacd = "dents": an adversarial collision shape that keeps dents
 
 Everything is checked when the file is read, before any job starts; a mistake names its key.
 """
@@ -49,6 +50,7 @@ from ..errors import ConfigError, ObjectError, PluginError
 from ..generation import GraspGenerator, make_generator
 from ..objects import GraspObject, catalogue_entry, load_object
 from ..objects.files import SUPPORTED_FORMATS
+from ..simulation.decomposition import ATTACK_SHAPES
 from ..simulation.trial import TrialSettings
 from .fields import Table
 
@@ -99,6 +101,7 @@ class Simulation:
 
     enabled: bool = False
     trial: TrialSettings = field(default_factory=TrialSettings)
+    shape: str = "moved"  #: the adversarial collision shape (AttackConfig.sim_shape)
 
 
 @dataclass(frozen=True)
@@ -123,7 +126,8 @@ class AttackEntry:
         return AttackConfig(budget=Budget(budget_m, self.volume_bound), iterations=self.iterations,
                             search=self.search, schedule=self.schedule, objective=self.objective,
                             register=self.register, replan=self.replan, checkpoint_every=self.checkpoint_every,
-                            simulate=simulation.enabled, trial=simulation.trial, sim_workers=1)
+                            simulate=simulation.enabled, trial=simulation.trial, sim_workers=1,
+                            sim_shape=simulation.shape)
 
 
 @dataclass(frozen=True)
@@ -281,4 +285,5 @@ def _attack(t: Table) -> AttackEntry:
 
 def _simulation(t: Table) -> Simulation:
     enabled = t.boolean("enabled", True) if t.data else False
-    return Simulation(enabled, t.build(TrialSettings))
+    shape = t.string("shape", "moved", choices=ATTACK_SHAPES)
+    return Simulation(enabled, t.build(TrialSettings), shape)
