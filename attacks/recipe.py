@@ -28,7 +28,7 @@ from harness.objects import GraspObject
 from harness.physics import METRIC_NAMES
 from harness.provenance import environment
 from harness.semantics import SEMANTIC_NAMES
-from harness.simulation.decomposition import ATTACK_SHAPES, attack_shapes, coverage
+from harness.simulation.decomposition import ATTACK_SHAPES, DecompositionError, attack_shapes, coverage
 from harness.simulation.trial import TrialSettings
 from harness.simulation.tally import tally
 
@@ -336,20 +336,25 @@ class AdvGrasp:
     def _simulate(self, obj, adversarial, deformation, params, grasps, objective, record):
         """Trials of the attacked grasps on both objects, on the collision shapes
         ``config.sim_shape`` asks for (:func:`~harness.simulation.decomposition.attack_shapes`).
+        A shape coacd cannot make leaves every grasp without a trial, the error recorded.
         A hand grasp has no trial (a human hand is not a robot in PyBullet): it gets the
         static-hand figures of metrics.md §5 instead, the hand held where it was, and
         ``sim_success`` when the object moved less than the trial's slip limit."""
         from harness.simulation.trials import SMALL_BATCH, TrialPool, sim_metrics
 
         config = self.config
-        pieces, moved = attack_shapes(obj.vertices, obj.faces, adversarial.vertices,
-                                      lambda points: deformation.displace_points(params, points),
-                                      config.trial.coacd, config.sim_shape, where=obj.name)
+        record["simulation"] = {"settings": asdict(config.trial), "shape": config.sim_shape}
+        try:
+            pieces, moved = attack_shapes(obj.vertices, obj.faces, adversarial.vertices,
+                                          lambda points: deformation.displace_points(params, points),
+                                          config.trial.coacd, config.sim_shape, where=obj.name)
+        except DecompositionError as err:  # the search's result is kept, without trials
+            record["simulation"]["error"] = str(err)
+            return None, None
         cover = coverage(moved, adversarial.vertices, adversarial.faces)
-        record["simulation"] = {"settings": asdict(config.trial), "shape": config.sim_shape,
-                                "pieces": {"before": len(pieces), "after": len(moved)},
-                                "shapes": {"before": dict(pieces.record), "after": dict(moved.record)},
-                                "adversarial_coverage": asdict(cover)}
+        record["simulation"] |= {"pieces": {"before": len(pieces), "after": len(moved)},
+                                 "shapes": {"before": dict(pieces.record), "after": dict(moved.record)},
+                                 "adversarial_coverage": asdict(cover)}
         ids = objective.attacked.tolist()
         hands = [i for i in ids if grasps[i].gripper == HUMAN_HAND]
         robots = [i for i in ids if grasps[i].gripper != HUMAN_HAND]

@@ -19,6 +19,9 @@ from harness.io import json_safe
 from harness.grasps import Contacts, GraspSet, save_grasps
 from harness.objects import load_object
 from harness.physics import METRIC_NAMES
+from harness.cli.attack import print_summary
+from harness.simulation import decomposition
+from harness.simulation.decomposition import CoacdSettings, DecompositionError
 from harness.simulation.tally import tally
 from harness.simulation.trial import TrialSettings
 
@@ -258,6 +261,26 @@ def test_attack_cli_bad_input(tmp_path):
         assert result.returncode == 2, label
         lines = result.stderr.strip().splitlines()
         assert len(lines) == 1 and message in lines[0] and "Traceback" not in result.stderr, (label, lines)
+
+
+def test_a_collision_shape_coacd_cannot_make_costs_the_trials_not_the_attack(mug, tmp_path, monkeypatch, capsys):
+    """coacd failing on the adversarial mesh after the search: the run completes with its
+    metrics, the grasps have no trial, and the error is recorded and printed."""
+    obj, grasps = mug
+
+    def refuse(vertices, faces, settings, where):
+        raise DecompositionError(f"{where}: coacd failed on it (exit status -11: no message)")
+
+    monkeypatch.setattr(decomposition, "run_coacd", refuse)
+    record = attack(obj, grasps[:3], tmp_path / "run", iterations=20, simulate=True, sim_workers=1,
+                    sim_shape="decomposed", trial=TrialSettings(coacd=CoacdSettings(threshold=0.5)))
+    assert record["status"] == "complete" and "coacd failed on it" in record["simulation"]["error"]
+    attacked = [g for g in record["grasps"] if "after" in g]
+    assert attacked and not any("sim_success" in g[phase] for g in attacked for phase in ("before", "after"))
+    assert record["summary"]["sim_success_rate_after"] is None and record["summary"]["min_grip_force_N_after"] > 0
+    assert json.loads((tmp_path / "run" / "results.json").read_text())["status"] == "complete"
+    print_summary(record, str(tmp_path / "run"))
+    assert "no trials in simulation: mug: coacd failed on it" in capsys.readouterr().out
 
 
 def test_attack_cli_writes_and_resumes(tmp_path):

@@ -122,7 +122,9 @@ def print_summary(record: dict, where: str) -> None:
     rows = [{"metric": m, "before": summary.get(f"{m}_before"), "after": summary.get(f"{m}_after"),
              "median after/before": summary.get(f"{m}_median_ratio")} for m in SUMMARY_METRICS]
     print(text_table(rows, ["metric", "before", "after", "median after/before"]))
-    if any(f"sim_success_rate_{phase}" in summary for phase in ("before", "after")):
+    if "error" in record.get("simulation", {}):
+        print(f"no trials in simulation: {record['simulation']['error']}")
+    elif any(f"sim_success_rate_{phase}" in summary for phase in ("before", "after")):
         print("held in simulation: " + ", ".join(_held(summary, phase) for phase in ("before", "after")))
     print(f"lost closure: {summary.get('n_lost_closure', 0)}, no longer liftable: {summary.get('n_unliftable_after', 0)}; "
           f"max vertex displacement {d.get('max_vertex_disp_m', 0) * 1e3:.2f} mm, volume change "
