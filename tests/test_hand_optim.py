@@ -120,3 +120,28 @@ def test_a_power_grasps_palm_aims_to_stay_off_and_the_pads_to_press_in(fitter):
     palm_on_surface = [torch.cat([torch.zeros(1, 1, dtype=torch.float64), deep], dim=1)] + at_aim[1:]
     assert energies.touch(palm_on_surface, press, temperature_m=1e-5).item() == pytest.approx(
         (s.palm_gap_m * energies.MM) ** 2, rel=1e-3)
+
+
+def test_a_pair_of_pads_is_held_opposed_along_the_line_between_them(fitter):
+    """The opposition energy is 0 for an antipodal pair, (1 − cos θ)² for a pad turned θ off the
+    line, and the same whether the pads slid apart along the surface (parallel normals, which
+    the force-closure energy barely minds on a large object) or turned; only two-pad manners
+    carry it."""
+    from harness.hands import energies
+
+    def energy(points, normals):
+        return energies.opposition(torch.tensor([points], dtype=torch.float64),
+                                   torch.tensor([normals], dtype=torch.float64)).item()
+
+    across = [[0.0, 0.0, 0.0], [0.005, 0.0, 0.0]]  # a 5 mm wall, pushed from both sides
+    assert energy(across, [[1.0, 0, 0], [-1.0, 0, 0]]) == pytest.approx(0.0, abs=1e-12)
+    theta = np.radians(30)
+    assert energy(across, [[np.cos(theta), np.sin(theta), 0], [-1.0, 0, 0]]) == pytest.approx(
+        (1 - np.cos(theta)) ** 2, rel=1e-9)
+    slid = [[0.0, 0.0, 0.0], [0.005, 0.0, 0.016]]  # the same normals, 16 mm apart in height
+    off = np.arctan2(0.016, 0.005)
+    assert energy(slid, [[1.0, 0, 0], [-1.0, 0, 0]]) == pytest.approx(2 * (1 - np.cos(off)) ** 2, rel=1e-9)
+    com, length = torch.zeros(3, dtype=torch.float64), 0.2
+    pair = torch.tensor([slid], dtype=torch.float64), torch.tensor([[[1.0, 0, 0], [-1.0, 0, 0]]], dtype=torch.float64)
+    assert energies.force_closure(*pair, com, length).item() < 0.01  # what the new term adds
+    assert [pads(fitter.hand, name).pair for name in ("pinch", "lateral", "tripod", "power")] == [True, True, False, False]

@@ -74,6 +74,21 @@ def force_closure(points: torch.Tensor, normals_in: torch.Tensor, com: torch.Ten
     return force.square().sum(dim=-1) + torque.square().sum(dim=-1)
 
 
+def opposition(points: torch.Tensor, normals_in: torch.Tensor) -> torch.Tensor:
+    """Two pads push against each other along the line between them: (1 − n_0·u)² + (1 + n_1·u)²,
+    u the unit vector from contact 0 to contact 1; 0 for an antipodal pair.
+
+    points : (B, 2, 3) the two contacts, m; normals_in : (B, 2, 3) their unit inward normals.
+    Two soft contacts are in force closure only when the line between them lies inside both
+    friction cones. :func:`force_closure` counts the pair's torque over the object's length, so
+    on a large object it barely minds two opposed pads that slid apart along the surface: on
+    the mug's wall, thumb inside and index outside 16 mm apart in height, 62° off the line.
+    """
+    u = points[:, 1] - points[:, 0]
+    u = u / torch.linalg.norm(u, dim=-1, keepdim=True).clamp_min(1e-9)
+    return (1 - (normals_in[:, 0] * u).sum(dim=-1)).square() + (1 + (normals_in[:, 1] * u).sum(dim=-1)).square()
+
+
 def self_collision(segments: torch.Tensor, other: torch.Tensor, radius_m: float) -> torch.Tensor:
     """Fingers keep apart: Σ relu(r − |a − b|)² over point pairs of different fingers, mm².
 

@@ -16,7 +16,8 @@ One round fits B hands at once, each from its own random start (seeded):
    :mod:`harness.hands.energies`: pads towards their targets (fading out over the first part),
    pads touching the surface and facing it, no vertex inside the object beyond the pads' skin
    allowance, the parts the manner keeps off at a clearance, DexGraspNet's force-closure energy
-   over the pads' contacts, the fingers apart, the forearm out of the object, and a natural
+   over the pads' contacts (and, for a pair of pads, their opposition along the line between
+   them), the fingers apart, the forearm out of the object, and a natural
    posture.
 
 What comes out is a candidate: the generator (:mod:`generators.hand_optim`) checks its contacts,
@@ -55,6 +56,7 @@ class EnergyWeights:
     clearance: float = 3.0
     footprint: float = 10.0
     force_closure: float = 30.0
+    opposition: float = 30.0
     self_collision: float = 3.0
     forearm: float = 3.0
     posture: float = 2.0
@@ -185,6 +187,8 @@ class Pads:
         face's vertices belong to each region
     clear : (V,) bool, the vertices of the parts the manner keeps off the object
     base : (22,) the manner's starting joint values
+    pair : two target pads (pinch, lateral), held antipodal by :func:`energies.opposition`
+        (a third pad or the palm gives the torque a pair lacks)
     """
 
     regions: list[torch.Tensor]
@@ -192,6 +196,7 @@ class Pads:
     counts: torch.Tensor
     clear: torch.Tensor
     base: torch.Tensor
+    pair: bool
 
     def centres(self, vertices: torch.Tensor) -> torch.Tensor:
         """(B, K, 3) each region's mean vertex."""
@@ -214,7 +219,8 @@ def pads(hand: HandModel, manner_name: str) -> Pads:
     counts = np.stack([np.isin(hand.faces[near], ids).sum(axis=1) for ids in regions])
     return Pads([torch.as_tensor(ids) for ids in regions], torch.as_tensor(hand.faces[near]),
                 torch.as_tensor(counts, dtype=torch.float64),
-                torch.as_tensor(np.isin(labels.part, manner.clear_parts)), torch.as_tensor(base_posture(hand, manner)))
+                torch.as_tensor(np.isin(labels.part, manner.clear_parts)), torch.as_tensor(base_posture(hand, manner)),
+                len(regions) == 2)
 
 
 #: candidate approach directions per precision target pair
@@ -419,6 +425,7 @@ class HandFitter:
             "clearance": energies.clearance(sd, target.clear, s.clearance_m),
             "footprint": energies.footprint(sd, self._areas, s.footprint_m),
             "force_closure": energies.force_closure(points, inward, self._com, self.obj.torque_length_m),
+            "opposition": energies.opposition(points, inward) if target.pair else torch.zeros(len(v), dtype=v.dtype),
             "self_collision": energies.self_collision(_finger_lines(posed.joints, posed.tips), self._pairs,
                                                       s.finger_gap_m),
             "forearm": energies.forearm(self.field.distance(forearm), s.forearm_radius_m),
