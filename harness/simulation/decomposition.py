@@ -105,7 +105,7 @@ class CoacdSettings:
 #: of its cavity (1.24× its volume, and rim grasps close on the filling), its 26 ``fine`` ones
 #: do not (1.04×).
 #: ``dents``: pieces that follow an attack's millimetre dents, for the ``decomposed`` shape of
-#: :func:`attack_shapes` (6–160 pieces, 20–150 s a YCB object): on the 5 mm attacks of the YCB
+#: :func:`attack_shapes` (6–163 pieces, 20–150 s a YCB object): on the 5 mm attacks of the YCB
 #: objects its surface stood 0.2–1.2 mm outside the adversarial mesh at the attacked contacts,
 #: where the original's moved ``fast`` pieces stood 1.2–2.2 mm out.
 PRESETS: Mapping[str, CoacdSettings] = {
