@@ -3,7 +3,8 @@
 Antipodal grasps (Panda) on each object, at the gripper's F_max (most are held: full-length
 trials of close 0.3 s + lift 1 s + hold 1 s = 552 steps at 240 Hz). Figures: one process in this
 process, and a pool of worker processes kept open (its start-up printed apart). Also the cost of
-one decomposition and of a cache hit. Run: python benchmarks/sim_speed.py
+one decomposition and of a cache hit, and Bullet's own speed on a scene of pybullet_data's (a
+reference for comparing machines). Run: python benchmarks/sim_speed.py
 """
 
 from __future__ import annotations
@@ -34,6 +35,29 @@ def cpu_check(workers: int) -> float:
     with multiprocessing.get_context("spawn").Pool(workers) as pool:
         together = max(pool.map(_spin, [5_000_000] * workers))
     return workers * alone / together
+
+
+def bullet_check(steps: int = 5000) -> float:
+    """Bullet's own speed on this machine, µs a step, on a scene of pybullet_data's alone (ten
+    small cubes stacked on a plane, Bullet's defaults): a reference that does not depend on
+    advgrasp's code, so that trial rates from two machines or two days can be compared."""
+    import pybullet_data
+
+    from harness.simulation._quiet import pybullet
+
+    client = pybullet.connect(pybullet.DIRECT)
+    try:
+        pybullet.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=client)
+        pybullet.setGravity(0, 0, -9.81, physicsClientId=client)
+        pybullet.loadURDF("plane.urdf", physicsClientId=client)
+        for i in range(10):
+            pybullet.loadURDF("cube_small.urdf", [0, 0, 0.05 + 0.06 * i], physicsClientId=client)
+        start = time.perf_counter()
+        for _ in range(steps):
+            pybullet.stepSimulation(physicsClientId=client)
+        return 1e6 * (time.perf_counter() - start) / steps
+    finally:
+        pybullet.disconnect(client)
 
 
 def main(argv=None) -> None:
@@ -73,7 +97,8 @@ def main(argv=None) -> None:
     held = sum(r.success for rs in results for r in rs)
     print(f"pool of {args.workers}: start-up {started:.1f} s; {total} trials in {pooled:.1f} s = "
           f"{total / pooled:.1f} trials/s ({held} held)")
-    print(f"CPU available now: {cpu_check(args.workers):.1f} of {args.workers} cores' worth")
+    print(f"CPU available now: {cpu_check(args.workers):.1f} of {args.workers} cores' worth; Bullet itself: "
+          f"{bullet_check():.0f} µs a step of 10 stacked cubes (pybullet_data)")
 
 
 if __name__ == "__main__":
