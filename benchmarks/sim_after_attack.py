@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -56,13 +57,12 @@ def load_run(run: Path, coacd: str = "fast", shape: str = "moved") -> AttackedRu
     adversarial = original.deformed(load_object(run / "adversarial.obj").vertices)
     attacked = {g["id"]: g["before"]["min_grip_force_N"] for g in record["grasps"] if "after" in g}
     grasps = [g for g in load_grasps(run / "grasps.json").grasps if g.id in attacked]
+    deform = None
     if (run / DEFORMATION).is_file():
         deformation, params = RunDirectory(run).read_deformation(original.vertices, original.faces)
-    else:
-        deformation, shape = None, "decomposed"
-    pieces, moved = attack_shapes(original.vertices, original.faces, adversarial.vertices,
-                                  lambda points: deformation.displace_points(params, points), coacd, shape,
-                                  where=run.name)
+        deform = partial(deformation.displace_points, params)
+    pieces, moved = attack_shapes(original.vertices, original.faces, adversarial.vertices, deform, coacd,
+                                  shape if deform else "decomposed", where=run.name)
     return AttackedRun(record, original, adversarial, grasps, [attacked[g.id] for g in grasps], pieces, moved)
 
 

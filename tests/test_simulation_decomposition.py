@@ -174,6 +174,8 @@ def test_a_dent_under_a_finger_is_bridged_by_moved_pieces_and_kept_by_its_own_de
     assert coverage(after, dented, mesh.faces, tolerance_m=0.001).covered_fraction > 0.99
     with pytest.raises(ConfigError, match="must be one of moved, decomposed"):
         attack_shapes(mesh.vertices, mesh.faces, dented, dent, shape="fresh")
+    with pytest.raises(ConfigError, match="needs the deformation"):
+        attack_shapes(mesh.vertices, mesh.faces, dented, None, "dents", "moved", cache_dir=tmp_path)
 
 
 def test_hull_points_keep_the_hull():

@@ -356,13 +356,14 @@ def deform_pieces(pieces: ConvexPieces, deform_fn: Callable[[np.ndarray], np.nda
 
 
 def attack_shapes(vertices: np.ndarray, faces: np.ndarray, adversarial_vertices: np.ndarray,
-                  deform_fn: Callable[[np.ndarray], np.ndarray], settings: str | CoacdSettings = "fast",
+                  deform_fn: Callable[[np.ndarray], np.ndarray] | None, settings: str | CoacdSettings = "fast",
                   shape: str = "moved", cache_dir: Path | str | None = None,
                   where: str = "object") -> tuple[ConvexPieces, ConvexPieces]:
     """The original's and the adversarial object's collision shapes for a before/after trial.
 
     vertices (V, 3), faces (F, 3) : the original mesh, m; adversarial_vertices (V, 3) : the
-    adversarial mesh's (same faces), which ``deform_fn`` made from ``vertices``.
+    adversarial mesh's (same faces), which ``deform_fn`` made from ``vertices`` (needed for
+    ``moved`` only).
     shape ``moved``: the original's pieces (``settings``) with its mesh's vertices on them,
     unmoved and moved by the deformation (:func:`deform_pieces`), so that the two differ by the
     attack alone and the adversarial mesh costs no decomposition; a dent the attack presses into
@@ -373,6 +374,8 @@ def attack_shapes(vertices: np.ndarray, faces: np.ndarray, adversarial_vertices:
     """
     if shape not in ATTACK_SHAPES:
         raise ConfigError(f"the adversarial collision shape must be one of {', '.join(ATTACK_SHAPES)}, not {shape!r}")
+    if shape == "moved" and deform_fn is None:
+        raise ConfigError("the moved collision shape needs the deformation that made the adversarial mesh")
     original = decompose(vertices, faces, settings, cache_dir=cache_dir, where=where)
     if shape == "decomposed":
         return original, decompose(adversarial_vertices, faces, settings, cache_dir=cache_dir,
