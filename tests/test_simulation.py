@@ -268,3 +268,24 @@ def test_cli_evaluate_adds_the_simulator_columns(box, tmp_path, capsys, monkeypa
     assert "sim_success" in table and "sim_rotation_deg" in table
     assert main([*args, "--force", "5"]) == 2
     assert "add --sim" in capsys.readouterr().err
+
+
+
+def test_the_motion_between_relative_poses_is_scipys_rotation_and_distance():
+    """The trial's quaternion arithmetic in plain floats (it runs every few steps) against scipy's
+    rotations: a pose in the palm's frame, then the angle and distance between two such poses,
+    with the palm's quaternion a little off unit length, as PyBullet returns them."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        palm, obj, later = Rotation.random(3, random_state=int(rng.integers(1 << 30)))
+        p_palm, p_obj, p_later = rng.normal(size=(3, 3))
+        quat = palm.as_quat() * (1 + 1e-7 * rng.normal())
+        now = trial_module._in_frame(p_palm, quat, p_obj, obj.as_quat())
+        then = trial_module._in_frame(p_palm, quat, p_later, later.as_quat())
+        assert np.allclose(now[0], palm.inv().apply(p_obj - p_palm), atol=1e-12)
+        assert np.allclose(Rotation.from_quat(now[1]).as_matrix(), (palm.inv() * obj).as_matrix(), atol=1e-12)
+        shift, turn = trial_module._motion(now, then)
+        assert shift == pytest.approx(np.linalg.norm(p_later - p_obj), abs=1e-12)
+        assert turn == pytest.approx(np.degrees((obj.inv() * later).magnitude()), abs=1e-9)

@@ -341,7 +341,7 @@ class World:
                 tracker.settle = _motion(placed, tracker.reference)
                 tracker.contacts = self._contacts_on_object()
             for i in range(n):
-                if phase != "close":
+                if phase in ("lift", "shake") or (phase == "hold" and i == 0):  # the hold's target stays
                     self._move_carriage(phase, (i + 1) / n, shake_axis)
                 state = self._step(gravity=phase != "close")
                 steps += 1
@@ -374,7 +374,7 @@ class World:
         pybullet.resetBasePositionAndOrientation(self.object, self.scene.com_m.tolist(), self.inertial_orientation.tolist(),
                                                  physicsClientId=c)
         pybullet.resetBaseVelocity(self.object, [0, 0, 0], [0, 0, 0], physicsClientId=c)
-        self.up = pose[:3, :3].T @ np.array([0.0, 0.0, 1.0])  # object +z in the mount frame
+        self.up = pose[2, :3].tolist()  # object +z in the mount frame
         self.mount_rotation = pose[:3, :3]
 
     def _drive_fingers(self, spec: TrialSpec) -> None:
@@ -396,17 +396,19 @@ class World:
         if phase == "lift":
             height = s.lift_m * (10 * u**3 - 15 * u**4 + 6 * u**5)
             speed = s.lift_m * (30 * u**2 - 60 * u**3 + 30 * u**4) / s.lift_s
-            target, velocity = height * self.up, speed * self.up
+            target, velocity = [height * a for a in self.up], [speed * a for a in self.up]
         elif phase == "hold":
-            target, velocity = s.lift_m * self.up, np.zeros(3)
+            target, velocity = [s.lift_m * a for a in self.up], [0.0, 0.0, 0.0]
         else:
-            angle = 2 * np.pi * s.shake_hz * u * s.shake_s
-            axis = self.mount_rotation.T @ shake_axis
-            target = s.lift_m * self.up + s.shake_amplitude_m * np.sin(angle) * axis
-            velocity = s.shake_amplitude_m * 2 * np.pi * s.shake_hz * np.cos(angle) * axis
+            angle = 2 * math.pi * s.shake_hz * u * s.shake_s
+            axis = (self.mount_rotation.T @ shake_axis).tolist()
+            offset = s.shake_amplitude_m * math.sin(angle)
+            speed = s.shake_amplitude_m * 2 * math.pi * s.shake_hz * math.cos(angle)
+            target = [s.lift_m * a + offset * b for a, b in zip(self.up, axis)]
+            velocity = [speed * b for b in axis]
         pybullet.setJointMotorControlArray(
-            self.hand, self.carriage, pybullet.POSITION_CONTROL, targetPositions=target.tolist(),
-            targetVelocities=velocity.tolist(), forces=[CARRIAGE_FORCE_N] * 3, positionGains=[CARRIAGE_GAIN] * 3,
+            self.hand, self.carriage, pybullet.POSITION_CONTROL, targetPositions=target,
+            targetVelocities=velocity, forces=[CARRIAGE_FORCE_N] * 3, positionGains=[CARRIAGE_GAIN] * 3,
             physicsClientId=self.client)
 
     def _step(self, gravity: bool) -> tuple[tuple, tuple]:
@@ -418,12 +420,13 @@ class World:
         pybullet.stepSimulation(physicsClientId=c)
         return pybullet.getBaseVelocity(self.object, physicsClientId=c)
 
-    def _relative_pose(self) -> np.ndarray:
-        """The object's inertial frame in the palm's frame (4, 4)."""
+    def _relative_pose(self) -> tuple[tuple, tuple]:
+        """The object's inertial frame in the palm's frame: position (3,) m and quaternion (4,)
+        x y z w."""
         c = self.client
         palm = pybullet.getLinkState(self.hand, self.palm, computeForwardKinematics=True, physicsClientId=c)
         position, orientation = pybullet.getBasePositionAndOrientation(self.object, physicsClientId=c)
-        return np.linalg.solve(_matrix(palm[4], palm[5]), _matrix(position, orientation))
+        return _in_frame(palm[4], palm[5], position, orientation)
 
     def _contacts_on_object(self) -> dict[int, np.ndarray]:
         """Per touching finger link, its contact point in the object's frame (3,), m: the
@@ -494,7 +497,35 @@ def _matrix(position, orientation) -> np.ndarray:
     return out
 
 
-def _motion(reference: np.ndarray, now: np.ndarray) -> tuple[float, float]:
-    """Translation (m) and rotation angle (degrees) between two relative poses."""
-    turn = Rotation.from_matrix(reference[:3, :3].T @ now[:3, :3]).magnitude()
-    return float(np.linalg.norm(now[:3, 3] - reference[:3, 3])), float(np.degrees(turn))
+def _in_frame(frame_position, frame_orientation, position, orientation) -> tuple[tuple, tuple]:
+    """A pose (position, quaternion x y z w) given in the world, in the frame of another."""
+    inverse = _conjugate(frame_orientation)
+    return _rotate(inverse, [a - b for a, b in zip(position, frame_position)]), _multiply(inverse, orientation)
+
+
+def _motion(reference: tuple[tuple, tuple], now: tuple[tuple, tuple]) -> tuple[float, float]:
+    """Translation (m) and rotation angle (degrees) between two relative poses (position,
+    quaternion x y z w)."""
+    x, y, z, w = _multiply(_conjugate(reference[1]), now[1])
+    turn = 2.0 * math.atan2(math.sqrt(x * x + y * y + z * z), abs(w))
+    return math.dist(now[0], reference[0]), math.degrees(turn)
+
+
+# Quaternions (x, y, z, w) in plain floats: the relative pose is taken every few steps, where
+# scipy's rotations cost more than the step, and PyBullet's own transform helpers are float32
+# (multiplyTransforms, getDifferenceQuaternion: errors of 1e-8).
+def _multiply(a, b) -> tuple[float, float, float, float]:
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz)
+
+
+def _conjugate(q) -> tuple[float, float, float, float]:
+    return -q[0], -q[1], -q[2], q[3]
+
+
+def _rotate(q, v) -> tuple[float, float, float]:
+    """``v`` turned by ``q`` (normalised: PyBullet's quaternions are unit only to about 1e-8)."""
+    scale = 1.0 / (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    return tuple(scale * a for a in _multiply(_multiply(q, (*v, 0.0)), _conjugate(q))[:3])
