@@ -3,16 +3,19 @@
 Antipodal grasps (Panda) on each object, at the gripper's F_max (most are held: full-length
 trials of close 0.3 s + lift 1 s + hold 1 s = 552 steps at 240 Hz). Figures: one process in this
 process, and a pool of worker processes kept open (its start-up printed apart). Also the cost of
-one decomposition and of a cache hit, and Bullet's own speed on a scene of pybullet_data's (a
-reference for comparing machines). Run: python benchmarks/sim_speed.py
+one decomposition and of a cache hit, the share of the one-process time spent in Bullet's own
+step, and Bullet's speed on a scene of pybullet_data's (a reference for comparing machines).
+Run: python benchmarks/sim_speed.py
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import multiprocessing
 import os
 import time
+from collections.abc import Iterator
 
 from harness.generation import make_generator
 from harness.objects import load_object
@@ -60,6 +63,29 @@ def bullet_check(steps: int = 5000) -> float:
         pybullet.disconnect(client)
 
 
+@contextlib.contextmanager
+def stepping_clock() -> Iterator[list[float]]:
+    """Times PyBullet's ``stepSimulation`` calls in this process while open: yields [seconds,
+    calls]. It tells how much of a trial is Bullet's own step and how much is advgrasp's code."""
+    from harness.simulation._quiet import pybullet
+
+    step, clock = pybullet.stepSimulation, [0.0, 0]
+
+    def timed(*args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return step(*args, **kwargs)
+        finally:
+            clock[0] += time.perf_counter() - start
+            clock[1] += 1
+
+    pybullet.stepSimulation = timed
+    try:
+        yield clock
+    finally:
+        pybullet.stepSimulation = step
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--objects", nargs="+", default=["mustard_bottle", "tomato_soup_can", "power_drill"])
@@ -83,10 +109,12 @@ def main(argv=None) -> None:
         work.append((obj, make_generator("antipodal").generate(obj, args.n, 0).grasps, pieces))
     total = sum(len(g) for _, g, _ in work)
     start = time.perf_counter()
-    for obj, grasps, pieces in work:
-        simulate_grasps(obj, grasps, settings, workers=1, pieces=pieces)
+    with stepping_clock() as clock:
+        for obj, grasps, pieces in work:
+            simulate_grasps(obj, grasps, settings, workers=1, pieces=pieces)
     single = time.perf_counter() - start
-    print(f"one process: {total} trials in {single:.1f} s = {total / single:.1f} trials/s")
+    print(f"one process: {total} trials in {single:.1f} s = {total / single:.1f} trials/s; Bullet's "
+          f"stepSimulation {1e6 * clock[0] / clock[1]:.0f} µs a step, {clock[0] / single:.0%} of the time")
     start = time.perf_counter()
     with TrialPool(args.workers) as pool:
         started = time.perf_counter() - start
