@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from harness.physics import METRIC_NAMES
-from harness.simulation.tally import NOT_RUN, reached_verdict
+from harness.simulation.tally import trial_kind
 
 from .runs import Run
 
@@ -127,17 +127,16 @@ def outcomes(pairs: pd.DataFrame, phase: str) -> pd.DataFrame:
     start is a failure, as :mod:`harness.simulation.tally` counts), in force closure, held by the
     model (:data:`HELD_BY_MODEL`), the trial blew up (0/1), the trial could not start (0/1)."""
     trial = pairs[f"sim_success_{phase}"].astype("Float64")
-    has_trial = trial.notna().to_numpy(dtype=bool)
-    outcome = [None if pd.isna(o) else o for o in pairs[f"sim_outcome_{phase}"]]
-    unstable = [None if pd.isna(u) else bool(u) for u in pairs[f"sim_unstable_{phase}"]]
-    verdict = np.array([reached_verdict(o, u) for o, u in zip(outcome, unstable)], dtype=bool) & has_trial
-    not_run = np.array([o in NOT_RUN for o in outcome], dtype=bool) & has_trial
+    records = zip(trial, pairs[f"sim_outcome_{phase}"], pairs[f"sim_unstable_{phase}"])
+    kind = np.array([trial_kind(None if pd.isna(s) else bool(s), None if pd.isna(o) else o,
+                                None if pd.isna(u) else bool(u)) for s, o, u in records], dtype=object)
+    verdict, not_run = kind == "verdict", kind == "not_run"
     closure = pairs[f"force_closure_{phase}"]
     return pd.DataFrame({
         "sim_success_rate": trial.where(verdict | not_run).astype("float64"),
         "force_closure_rate": closure.astype("float64"),
         "held_by_model_rate": (closure & (pairs[f"lift_margin_{phase}"] >= 1)).astype("float64"),
-        "sim_unstable": (has_trial & ~verdict & ~not_run).astype("float64"),
+        "sim_unstable": (kind == "unstable").astype("float64"),
         "sim_not_run": not_run.astype("float64"),
     }, index=pairs.index, columns=list(OUTCOMES))
 

@@ -29,6 +29,17 @@ def reached_verdict(outcome: str | None, unstable: bool | None = None) -> bool:
     return outcome in VERDICTS
 
 
+def trial_kind(success: bool | None, outcome: str | None, unstable: bool | None) -> str | None:
+    """How one trial record counts: ``verdict`` (in the rate), ``not_run`` (a failure in the
+    rate, counted apart), ``unstable`` (left out of the rate), or None without a trial
+    (``sim_success`` None)."""
+    if success is None:
+        return None
+    if reached_verdict(outcome, unstable):
+        return "verdict"
+    return "not_run" if outcome in NOT_RUN else "unstable"
+
+
 @dataclass(frozen=True)
 class TrialTally:
     """How trials ended.
@@ -51,15 +62,13 @@ def tally(records: Iterable[dict]) -> TrialTally:
     ``sim_success`` missing or None, are left out)."""
     held = verdicts = unstable = not_run = 0
     for r in records:
-        if r.get("sim_success") is None:
-            continue
-        outcome = r.get("sim_outcome")
-        if reached_verdict(outcome, r.get("sim_unstable")):
+        kind = trial_kind(r.get("sim_success"), r.get("sim_outcome"), r.get("sim_unstable"))
+        if kind == "verdict":
             verdicts += 1
             held += bool(r["sim_success"])
-        elif outcome in NOT_RUN:
+        elif kind == "not_run":
             not_run += 1
-        else:
+        elif kind == "unstable":
             unstable += 1
     counted = verdicts + not_run
     return TrialTally(held / counted if counted else None, verdicts, unstable, not_run)
