@@ -29,6 +29,8 @@ def main(argv=None) -> None:
     parser.add_argument("--iterations", nargs="+", type=int, default=[100, 300, 1000])
     parser.add_argument("--workers", type=int, default=None)
     args = parser.parse_args(argv)
+    if min(args.iterations) < 1 or args.n < 1:
+        parser.error("iteration counts and -n must be at least 1")
     counts = sorted(args.iterations)
     print("| generator | object | iterations | held | median / largest turn ° | verdicts ≠ "
           f"{counts[-1]} iterations | s |\n|---|---|---:|---:|---:|---:|---:|")
