@@ -429,11 +429,11 @@ class World:
         return _in_frame(palm[4], palm[5], position, orientation)
 
     def _contacts_on_object(self) -> dict[int, np.ndarray]:
-        """Per touching finger link, its contact point in the object's frame (3,), m: the
+        """Per touching finger link, its contact point in the object's inertial frame (3,), m
+        (PyBullet's base frame: rigid with the object, centred on its centre of mass): the
         normal-force-weighted mean of Bullet's contact points."""
         c = self.client
         position, orientation = pybullet.getBasePositionAndOrientation(self.object, physicsClientId=c)
-        to_object = np.linalg.inv(_matrix(position, orientation))
         points: dict[int, list] = {}
         for p in pybullet.getContactPoints(self.hand, self.object, physicsClientId=c):
             if p[3] in self.fingers and p[9] > 0:
@@ -442,7 +442,7 @@ class World:
         for link, hits in points.items():
             weights = np.array([w for w, _ in hits])
             world = np.average(np.array([q for _, q in hits]), axis=0, weights=weights)
-            out[link] = to_object[:3, :3] @ world + to_object[:3, 3]
+            out[link] = np.array(_in_frame(position, orientation, world, (0.0, 0.0, 0.0, 1.0))[0])
         return out
 
     def _finish(self, spec: TrialSpec, tracker: "_Tracker", steps: int, outcome: str | None) -> TrialResult:
@@ -488,13 +488,6 @@ class _Tracker:
                 return f"the object's speed jumped by {dv:.3g} m/s, {dw:.3g} rad/s in one step"
         self.last = (v, w)
         return None
-
-
-def _matrix(position, orientation) -> np.ndarray:
-    out = np.eye(4)
-    out[:3, :3] = Rotation.from_quat(orientation).as_matrix()
-    out[:3, 3] = position
-    return out
 
 
 def _in_frame(frame_position, frame_orientation, position, orientation) -> tuple[tuple, tuple]:
