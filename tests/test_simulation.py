@@ -18,7 +18,7 @@ from harness.simulation import trial as trial_module
 from harness.simulation.decomposition import decompose
 from harness.simulation.hands import hand_model
 from harness.simulation.tally import OUTCOMES
-from harness.simulation.trial import HAND_FRICTION, Scene, TrialSettings, World, set_contact_materials
+from harness.simulation.trial import HAND_FRICTION, Scene, TrialSettings, TrialSpec, World, set_contact_materials
 from harness.simulation.trials import SIM_COLUMNS, TrialPool, sim_metrics, simulate_grasps
 
 MASS_KG, MU, GAMMA_M = 0.3, 0.5, 0.004
@@ -163,6 +163,29 @@ def test_a_grasp_that_starts_in_collision_is_recorded_and_the_others_run(box, ca
     assert ok.success and ok.force_N == get_gripper("panda").f_max_N
     assert buried.outcome == "start_collision" and not buried.success and not buried.unstable
     assert np.isnan(buried.slip_m) and "mm deep" in buried.detail
+
+
+@pytest.mark.parametrize("fingertips, pad_offset_m", [("points", 0.0), ("pads", 1.5e-4)])
+def test_the_start_check_measures_depth_in_the_shapes_not_in_bullets_margins(box, cache, fingertips, pad_offset_m):
+    """Bullet grows convex hulls (the box, a pad's mesh) by a collision margin; a sphere tip
+    pressed d into the box must read d, a mesh pad d and the pad mesh's own reach past its
+    plane (0.13 mm), and only a hand deeper than the tolerance (2 mm) is not run."""
+    scene = Scene(box.name, (np.asarray(box.vertices),), box.mass_kg, box.com_m, box.inertia_kg_m2, box.mu,
+                  box.gamma_m, hand_model(get_gripper("panda"), fingertips, cache_dir=cache / "urdf"), TrialSettings())
+    world = World(scene)
+    try:
+        for depth in (0.0, 0.0015, 0.0025):
+            half = 0.025 - depth  # the box's 5 cm side between the pads
+            spec = TrialSpec("g", pinch(0.03).pose, np.array([half, half]), np.ones(2, dtype=bool), np.full(2, 70.0),
+                             np.full(2, 0.1), np.zeros(2, dtype=bool), 70.0)
+            world._place(spec)
+            measured = world._start_depth(spec)
+            assert depth <= measured <= depth + pad_offset_m + 1e-6, (depth, measured)
+            result = world.run(spec)
+            assert (result.outcome == "start_collision") == (depth > 0.002), (depth, result)
+        assert f"{measured * 1000:.1f} mm deep" in result.detail
+    finally:
+        world.close()
 
 
 def test_a_solver_blow_up_is_unstable_not_a_failure_and_not_fatal(box, cache, monkeypatch):

@@ -7,8 +7,8 @@ processes). The trial:
 
 1. the hand opens at the grasp pose (a parallel jaw to the grasp's opening, an articulated hand
    to its closed joints with the driven joints backed off by the gripper's clearance); a hand
-   that starts deeper than ``penetration_tol_m`` in the object is not run (outcome
-   ``start_collision``);
+   that starts deeper than ``penetration_tol_m`` in the object's convex pieces (the shapes
+   themselves, Bullet's collision margin taken off) is not run (outcome ``start_collision``);
 2. close, ``close_s``: gravity is off (the object floats where it stands, as on a table without
    friction), the fingers close at ``closing_speed`` with at most the trial's force: each finger
    joint's velocity motor is limited to that force, so blocked fingers push with it along their
@@ -71,6 +71,11 @@ HOLD_TORQUE_NM = 50.0
 HOLD_GAIN = 1.0
 #: how often the object's motion relative to the palm is checked (for an early end), steps
 CHECK_EVERY = 12
+#: Bullet's collision margin on convex hulls, m: it grows the object's pieces and a hand's mesh
+#: links by this much all round (spheres and boxes it leaves as they are), so a contact's
+#: distance is the shapes' gap less both margins. Set explicitly (it is PyBullet's default) so
+#: that the start check can measure depth in the shapes themselves.
+COLLISION_MARGIN_M = 0.001
 
 
 @dataclass(frozen=True)
@@ -87,7 +92,7 @@ class TrialSettings:
     slip_limit_m, rotation_limit_deg : what counts as held
     drop_m : relative motion at which a trial ends early
     jump_m_s, jump_rad_s : the speed jump in one step that marks a blow-up
-    penetration_tol_m : how deep the open hand may start in the object
+    penetration_tol_m : how deep the open hand may start in the object's convex pieces, m
     fingertips : ``pads`` (the fingers' own shape) or ``points`` (a parallel jaw's pads as
         spheres of the pad radius: the model's point contacts; see :mod:`harness.simulation.hands`)
     coacd : the decomposition preset or settings
@@ -260,7 +265,8 @@ def object_body(client: int, pieces: tuple[np.ndarray, ...], mass_kg: float, com
                                     baseInertialFramePosition=np.asarray(com_m).tolist(),
                                     baseInertialFrameOrientation=orientation.tolist(), physicsClientId=client)
     pybullet.changeDynamics(body, -1, localInertiaDiagonal=np.maximum(moments, 1e-9).tolist(),
-                            linearDamping=0.0, angularDamping=0.0, physicsClientId=client)
+                            linearDamping=0.0, angularDamping=0.0, collisionMargin=COLLISION_MARGIN_M,
+                            physicsClientId=client)
     set_contact_materials(body, [-1], mu, gamma_m, client)
     return body, orientation
 
@@ -298,9 +304,13 @@ class World:
         self.palm = names["carriage_z"]
         self.fingers = [names[n] for n in scene.hand.finger_joints]
         set_contact_materials(self.hand, [self.palm, *self.fingers], HAND_FRICTION, 0.0, c)
+        self.margins = {}  # per hand link, its collision margin, m
         for link in (-1, *names.values()):
+            meshes = any(shape[2] == pybullet.GEOM_MESH
+                         for shape in pybullet.getCollisionShapeData(self.hand, link, physicsClientId=c))
+            self.margins[link] = COLLISION_MARGIN_M if meshes else 0.0
             pybullet.changeDynamics(self.hand, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0,
-                                    physicsClientId=c)
+                                    collisionMargin=COLLISION_MARGIN_M, physicsClientId=c)
         if scene.hand.kind == "parallel_jaw":
             gear = pybullet.createConstraint(self.hand, self.fingers[0], self.hand, self.fingers[1],
                                              pybullet.JOINT_GEAR, [0, 1, 0], [0, 0, 0], [0, 0, 0], physicsClientId=c)
@@ -320,13 +330,10 @@ class World:
         pybullet.restoreState(self.initial_state, physicsClientId=c)
         self._forget_contacts()
         self._place(spec)
-        pybullet.performCollisionDetection(physicsClientId=c)
-        allowed = {link for link, touching in zip(self.fingers, spec.touching) if touching}
-        depth = min([p[8] for p in pybullet.getContactPoints(self.hand, self.object, physicsClientId=c)
-                     if p[3] not in allowed], default=0.0)
-        if depth < -s.penetration_tol_m:
+        depth = self._start_depth(spec)
+        if depth > s.penetration_tol_m:
             return self._result(spec, "start_collision", np.nan, np.nan, 0.0,
-                                f"the open hand starts {-depth * 1000:.1f} mm deep in the object")
+                                f"the open hand starts {depth * 1000:.1f} mm deep in the object's convex pieces")
         self._drive_fingers(spec)
         rng = np.random.default_rng(s.seed)
         shake_axis = rng.normal(size=3)
@@ -353,6 +360,16 @@ class World:
                     if slip > s.drop_m:
                         return self._finish(spec, tracker, steps, "dropped")
         return self._finish(spec, tracker, steps, None)
+
+    def _start_depth(self, spec: TrialSpec) -> float:
+        """How deep the placed hand is in the object's pieces, m (0 when apart): the deepest of
+        its links', less the links the spec lets start touching, with both shapes' margins off."""
+        c = self.client
+        pybullet.performCollisionDetection(physicsClientId=c)
+        allowed = {link for link, touching in zip(self.fingers, spec.touching) if touching}
+        return max([-p[8] - COLLISION_MARGIN_M - self.margins[p[3]]
+                    for p in pybullet.getContactPoints(self.hand, self.object, physicsClientId=c)
+                    if p[3] not in allowed], default=0.0)
 
     def _forget_contacts(self) -> None:
         """Break the hand-object contact manifolds that the trial before left: restoreState keeps
