@@ -1,12 +1,14 @@
-"""Do trial outcomes depend on the solver's iteration count? Per generator and object.
+"""Do trial outcomes depend on the solver's settings? Per generator and object.
 
-The same grasps (the generator's, seeded) are tried at F_max with each ``--iterations`` count
-(everything else the trial's defaults). A trial whose outcome changes with more iterations was
-not converged: its verdict is the solver's, not the grasp's. Per count: trials held of those
-run, the median and largest rotation relative to the palm (degrees; held means < 10°), the
-trials whose verdict (held or not) differs from the largest count's, and the seconds taken.
+The same grasps (the generator's, seeded) are tried at F_max with each ``--solvers`` setting,
+``RATE:ITERATIONS`` (Bullet's steps per second and its solver's iterations per step; everything
+else the trial's defaults). The most expensive setting (rate × iterations) is the reference: a
+trial whose verdict differs from it was not converged, so its verdict is the solver's, not the
+grasp's. Per setting: trials held of those run, the median and largest rotation relative to the
+palm (degrees; held means < 10°), the verdicts (held or not) that differ from the reference's,
+and the seconds taken (wall clock; compare only within one run).
 Run: python benchmarks/sim_convergence.py [--generators three-finger antipodal]
-[--objects mug tomato_soup_can] [-n 8] [--iterations 100 300 1000]
+[--objects mug tomato_soup_can] [-n 8] [--solvers 240:100 240:1000 960:1000]
 """
 
 from __future__ import annotations
@@ -21,36 +23,50 @@ from harness.objects import load_object
 from harness.simulation.trials import TrialSettings, simulate_grasps
 
 
+def solver(text: str) -> tuple[int, int]:
+    """``RATE:ITERATIONS`` → (steps per second, iterations per step)."""
+    try:
+        rate, iterations = (int(v) for v in text.split(":"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"a solver setting is RATE:ITERATIONS, e.g. 240:100, not {text!r}") from None
+    if rate < 1 or iterations < 1:
+        raise argparse.ArgumentTypeError(f"rate and iterations must be at least 1, not {text!r}")
+    return rate, iterations
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--generators", nargs="+", default=["three-finger", "antipodal"])
     parser.add_argument("--objects", nargs="+", default=["mug", "tomato_soup_can"])
     parser.add_argument("-n", type=int, default=8, help="grasps per generator and object")
-    parser.add_argument("--iterations", nargs="+", type=int, default=[100, 300, 1000])
+    parser.add_argument("--solvers", nargs="+", type=solver, default=[(240, 100), (240, 1000), (960, 1000)],
+                        help="settings RATE:ITERATIONS (steps per second : solver iterations)")
     parser.add_argument("--workers", type=int, default=None)
     args = parser.parse_args(argv)
-    if min(args.iterations) < 1 or args.n < 1:
-        parser.error("iteration counts and -n must be at least 1")
-    counts = sorted(args.iterations)
-    print("| generator | object | iterations | held | median / largest turn ° | verdicts ≠ "
-          f"{counts[-1]} iterations | s |\n|---|---|---:|---:|---:|---:|---:|")
+    if args.n < 1:
+        parser.error("-n must be at least 1")
+    settings = sorted(set(args.solvers), key=lambda s: (s[0] * s[1], s))
+    reference = settings[-1]
+    print(f"| generator | object | steps/s | iterations | held | median / largest turn ° | verdicts ≠ "
+          f"{reference[0]}:{reference[1]} | s |\n|---|---|---:|---:|---:|---:|---:|---:|")
     for name in args.generators:
         for object_name in args.objects:
             obj = load_object(object_name)
             grasps = make_generator(name).generate(obj, args.n, 0).grasps
             runs = {}
-            for count in counts:
+            for rate, iterations in settings:
+                trial = TrialSettings(time_step_s=1.0 / rate, solver_iterations=iterations)
                 start = time.perf_counter()
-                results = simulate_grasps(obj, grasps, TrialSettings(solver_iterations=count), workers=args.workers)
-                runs[count] = ([r for r in results if r.outcome != "start_collision"], time.perf_counter() - start)
-            converged = [r.success for r in runs[counts[-1]][0]]
-            for count in counts:
-                results, seconds = runs[count]
+                results = simulate_grasps(obj, grasps, trial, workers=args.workers)
+                runs[rate, iterations] = ([r for r in results if r.outcome != "start_collision"],
+                                          time.perf_counter() - start)
+            converged = [r.success for r in runs[reference][0]]
+            for (rate, iterations), (results, seconds) in runs.items():
                 turns = np.array([r.rotation_deg for r in results])
                 changed = sum(r.success != c for r, c in zip(results, converged))
                 turn = f"{np.nanmedian(turns):.1f} / {np.nanmax(turns):.1f}" if len(turns) else "–"
-                print(f"| {name} | {object_name} | {count} | {sum(r.success for r in results)}/{len(results)} | "
-                      f"{turn} | {changed} | {seconds:.0f} |")
+                print(f"| {name} | {object_name} | {rate} | {iterations} | {sum(r.success for r in results)}/"
+                      f"{len(results)} | {turn} | {changed} | {seconds:.0f} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -37,6 +37,11 @@ CARRIAGE_JOINTS = ("carriage_x", "carriage_y", "carriage_z")
 #: masses of the simulated hand's parts, kg: light, as the carriage drives them stiffly
 PALM_MASS_KG = 0.5
 FINGER_MASS_KG = 0.05
+#: an articulated finger's links, kg: about an aluminium phalanx of the Robotiq 3F's size
+#: (0.028 × 0.016 × 0.057 m: 0.07 kg) with its pad. At 0.05 kg the solver does not converge on
+#: held three-finger grasps even at 1000 iterations (the light links between the 50 N·m hold
+#: motors and the object; ``benchmarks/sim_convergence.py``)
+PHALANX_MASS_KG = 0.1
 CARRIAGE_MASS_KG = 0.1
 CARRIAGE_RANGE_M = 2.0
 FINGERTIPS = ("pads", "points")
@@ -128,7 +133,7 @@ def _articulated_parts(gripper: ArticulatedGripper) -> tuple[list[dict], list[di
             size = np.array([finger.width_m, finger.thickness_m, finger.link_lengths_m[k]])
             box = np.eye(4)
             box[2, 3] = 0.5 * size[2]
-            links.append({"name": name, "mass": FINGER_MASS_KG, "geometry": ("box", size), "origin": box,
+            links.append({"name": name, "mass": PHALANX_MASS_KG, "geometry": ("box", size), "origin": box,
                           "extents": size})
             bend = np.eye(4)
             bend[:3, :3] = Rotation.from_euler("x", finger.offsets_rad[k]).as_matrix()

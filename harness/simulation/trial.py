@@ -85,7 +85,10 @@ class TrialSettings:
     force_N : closing force per finger, N (default: the gripper's F_max)
     force_factor : instead, this multiple of each grasp's MinGF
     time_step_s, solver_iterations : Bullet's fixed step and its solver's iterations (all of
-        them every step: no early exit on a small residual)
+        them every step: no early exit on a small residual). At 100 iterations, most held
+        three-finger trials at F_max and some parallel-jaw ones were not converged: the object
+        crept round in the fingers and the verdict was the solver's
+        (``benchmarks/sim_convergence.py`` against 960 steps/s at 1000 iterations)
     close_s, closing_speed : closing time, s, and the pads' closing speed, m/s
     lift_m, lift_s, hold_s : the lift (along +z of the object frame) and the hold
     shake_s, shake_amplitude_m, shake_hz : the optional shake (0 s: none)
@@ -102,7 +105,7 @@ class TrialSettings:
     force_N: float | None = None
     force_factor: float | None = None
     time_step_s: float = 1.0 / 240.0
-    solver_iterations: int = 100
+    solver_iterations: int = 1000
     close_s: float = 0.3
     closing_speed: float = 0.1
     lift_m: float = 0.10
