@@ -370,9 +370,9 @@ class World:
         c = self.client
         pybullet.performCollisionDetection(physicsClientId=c)
         allowed = {link for link, touching in zip(self.fingers, spec.touching) if touching}
-        return max([-p[8] - COLLISION_MARGIN_M - self.margins[p[3]]
-                    for p in pybullet.getContactPoints(self.hand, self.object, physicsClientId=c)
-                    if p[3] not in allowed], default=0.0)
+        return max([0.0, *(-p[8] - COLLISION_MARGIN_M - self.margins[p[3]]
+                            for p in pybullet.getContactPoints(self.hand, self.object, physicsClientId=c)
+                            if p[3] not in allowed)])
 
     def _forget_contacts(self) -> None:
         """Break the hand-object contact manifolds that the trial before left: restoreState keeps
