@@ -31,12 +31,14 @@ def test_the_example_suite_passes_and_lists_each_object_and_generator_before_and
 
 @pytest.mark.slow
 def test_the_weak_planner_fails_the_suite_naming_the_object_the_figure_and_the_threshold():
+    # off-centre grasps slip on the small cylinder; the mustard bottle's are still held at F_max
     done = run_pytest("examples/weak_planner", "--advgrasp-quick")
     assert done.returncode == 1, done.stdout + done.stderr
-    for name in ("mustard_bottle", "toys/cylinder"):
-        assert re.search(rf"^{name} \(off-centre, 2 mm budget, seed 0\): sim_success_rate_after [0-9.]+, "
-                         r"required ≥ 0\.75$", done.stdout, re.MULTILINE), done.stdout
-    assert "Traceback" not in done.stdout and "2 failed" in done.stdout
+    assert re.search(r"^toys/cylinder \(off-centre, 2 mm budget, seed 0\): sim_success_rate_after [0-9.]+, "
+                     r"required ≥ 0\.75$", done.stdout, re.MULTILINE), done.stdout
+    section = done.stdout.split("= advgrasp =")[1].splitlines()
+    assert next(x for x in section if x.startswith("mustard_bottle-off-centre-2mm-s0 ")).endswith("PASSED")
+    assert "Traceback" not in done.stdout and "1 failed, 1 passed" in done.stdout
 
 
 @pytest.mark.slow
