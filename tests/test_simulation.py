@@ -2,6 +2,7 @@
 per-grasp failures, and the CLI's simulator columns."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pybullet
@@ -9,6 +10,7 @@ import pytest
 import trimesh
 
 from harness.cli.main import main
+from harness.contacts import Surface
 from harness.evaluate import evaluate_grasps
 from harness.generation import make_generator
 from harness.grasps import Grasp, GraspSet, save_grasps
@@ -18,8 +20,8 @@ from harness.simulation import trial as trial_module
 from harness.simulation.decomposition import decompose
 from harness.simulation.hands import hand_model
 from harness.simulation.tally import OUTCOMES
-from harness.simulation.trial import HAND_FRICTION, Scene, TrialSettings, TrialSpec, World, set_contact_materials
-from harness.simulation.trials import SIM_COLUMNS, TrialPool, sim_metrics, simulate_grasps
+from harness.simulation.trial import HAND_FRICTION, Scene, TrialSettings, World, set_contact_materials
+from harness.simulation.trials import SIM_COLUMNS, TrialPool, sim_metrics, simulate_grasps, trial_specs
 
 MASS_KG, MU, GAMMA_M = 0.3, 0.5, 0.004
 
@@ -173,15 +175,16 @@ def test_the_start_check_measures_depth_in_the_shapes_not_in_bullets_margins(box
     scene = Scene(box.name, (np.asarray(box.vertices),), box.mass_kg, box.com_m, box.inertia_kg_m2, box.mu,
                   box.gamma_m, hand_model(get_gripper("panda"), fingertips, cache_dir=cache / "urdf"), TrialSettings())
     world = World(scene)
+    one_step = replace(TrialSettings(), close_s=0.0, lift_m=0.0, lift_s=TrialSettings().time_step_s, hold_s=0.0)
     try:
         for depth in (0.0, 0.0015, 0.0025):
-            half = 0.025 - depth  # the box's 5 cm side between the pads
-            spec = TrialSpec("g", pinch(0.03).pose, np.array([half, half]), np.ones(2, dtype=bool), np.full(2, 70.0),
-                             np.full(2, 0.1), np.zeros(2, dtype=bool), 70.0)
+            # the pads 5 cm − 2·depth apart across the box's 5 cm side
+            [spec] = trial_specs(Surface(box.vertices, box.faces), get_gripper("panda"),
+                                 [pinch(0.03, width=0.05 - 2 * depth)], np.array([70.0]), 0.1)
             world._place(spec)
             measured = world._start_depth(spec)
             assert depth <= measured <= depth + pad_offset_m + 1e-6, (depth, measured)
-            result = world.run(spec)
+            result = world.run(spec, one_step)  # the start check decides; one step is enough to run
             assert (result.outcome == "start_collision") == (depth > 0.002), (depth, result)
         assert f"{measured * 1000:.1f} mm deep" in result.detail
     finally:
