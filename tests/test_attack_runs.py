@@ -254,6 +254,7 @@ def test_attack_cli_bad_input(tmp_path):
         "no grasps": (["--grasps", str(empty)], "no grasps to attack"),
         "unknown search": (["--search", "genetic"], "invalid choice"),
         "unknown shape": (["--sim-shape", "fresh"], "invalid choice"),
+        "no solver iterations": (["--solver-iterations", "0"], "--solver-iterations must be at least 1, not 0"),
     }
     for label, (extra, message) in cases.items():
         result = run_cli("attack", "mug", "--generator", "antipodal", "-n", "3", "--iterations", "5",

@@ -120,15 +120,30 @@ def test_the_closing_force_decides_against_the_analytic_min_grip_force(box, cach
     assert strong.contact_travel_m < 0.0005
 
 
+def analytic_slide_m(factor: float, lift_m: float = 0.1, lift_s: float = 1.0, g: float = 9.81) -> float:
+    """How far an object held at ``factor`` × MinGF (factor > 1) slides down between the fingers
+    during the minimum-jerk lift: friction lifts it at no more than (factor − 1) g, so it falls
+    behind while the hand accelerates faster and catches up (then sticks) once the hand slows."""
+    t, dt = np.linspace(0.0, lift_s, 200_001, retstep=True)
+    u = t / lift_s
+    hand_v = lift_m * (30 * u**2 - 60 * u**3 + 30 * u**4) / lift_s
+    object_v = np.empty_like(t)
+    object_v[0] = 0.0
+    for i in range(1, len(t)):
+        object_v[i] = min(hand_v[i], object_v[i - 1] + (factor - 1) * g * dt)
+    return float(np.sum(hand_v - object_v) * dt)
+
+
 def test_contacts_travel_over_the_face_as_far_as_the_object_slips(box, cache):
     """The lift (10 cm in 1 s, minimum jerk) peaks at 5.77 · 0.1 m/s² upwards, so holding the box
     through it takes (g + 0.577) / g = 1.059 × MinGF. At 1.05× it slides while the lift speeds up
-    and holds again once it slows; the point fingertips' contacts move over the flat face by
-    what the box slid against the palm. At 1.1× nothing slides."""
+    (1.73 mm, integrated) and holds again once it slows; the point fingertips' contacts move over
+    the flat face by what the box slid against the palm. At 1.1× nothing slides."""
     sliding, firm = (simulate_grasps(box, [pinch(0.03)], TrialSettings(force_factor=f), workers=1, cache_dir=cache)[0]
                      for f in (1.05, 1.1))
     assert sliding.outcome == firm.outcome == "held"
-    assert sliding.slip_m > 0.0005 and sliding.contact_travel_m == pytest.approx(sliding.slip_m, abs=2e-4)
+    assert sliding.slip_m == pytest.approx(analytic_slide_m(1.05), rel=0.02)
+    assert sliding.contact_travel_m == pytest.approx(sliding.slip_m, abs=2e-4)
     assert firm.slip_m < 1e-4 and firm.contact_travel_m < 1e-4
     assert sliding.row()["sim_contact_travel_m"] == sliding.contact_travel_m
 
@@ -294,6 +309,14 @@ def test_cli_evaluate_adds_the_simulator_columns(box, tmp_path, capsys, monkeypa
     assert "sim_success" in table and "sim_rotation_deg" in table
     assert main([*args, "--force", "5"]) == 2
     assert "add --sim" in capsys.readouterr().err
+    # five solver iterations a step leave the held box creeping down between the fingers
+    assert main([*args, "--sim", "--force-factor", "2", "--workers", "1", "--solver-iterations", "5", "--json"]) == 0
+    unconverged = json.loads(capsys.readouterr().out)[0]
+    assert rows[0]["sim_slip_m"] < 1e-4 and unconverged["sim_success"] and unconverged["sim_slip_m"] > 5e-4
+    for bad, message in ((["--sim", "--solver-iterations", "0"], "--solver-iterations must be at least 1, not 0"),
+                         (["--solver-iterations", "100"], "add --sim")):
+        assert main([*args, *bad]) == 2
+        assert message in capsys.readouterr().err
 
 
 

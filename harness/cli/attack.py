@@ -10,7 +10,8 @@ from attacks.objective import LIFT_METRICS
 from ..generation import make_generator
 from ..grasps import load_grasps
 from ..simulation.decomposition import ATTACK_SHAPES, PRESETS
-from .options import add_object_options, add_settings_option, load_object_from, parse_settings
+from .options import (add_object_options, add_settings_option, add_solver_iterations_option, load_object_from,
+                      parse_settings, solver_iterations)
 from .table import text_table
 
 OBJECTIVES = {
@@ -69,6 +70,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
                         "of its own (with --coacd dents it keeps the dents)")
     g.add_argument("--coacd", choices=list(PRESETS), default="fast",
                    help="the convex decomposition's preset for the trials (default fast)")
+    add_solver_iterations_option(g)
     g.add_argument("--seed", type=int, default=0, metavar="S", help="random seed (default 0)")
     g.add_argument("--fmax", type=float, metavar="N", help="force limit per finger, for grippers advgrasp does not know")
     g.add_argument("--cone-edges", type=int, default=8, metavar="K", help="friction cone edges (default 8)")
@@ -95,7 +97,8 @@ def run_attack(args: argparse.Namespace) -> int:
     config = AttackConfig(budget=Budget(args.budget_m, args.volume_bound), iterations=args.iterations,
                           search=args.search, objective=objective, register=not args.no_register,
                           replan=not args.no_replan, simulate=not args.no_sim, sim_workers=args.workers,
-                          trial=TrialSettings(coacd=args.coacd), sim_shape=args.sim_shape, **stages)
+                          trial=TrialSettings(coacd=args.coacd, **solver_iterations(args)), sim_shape=args.sim_shape,
+                          **stages)
     instruction = args.instruction
     if args.grasps:
         grasps = list(load_grasps(args.grasps).grasps)[: args.n]

@@ -11,7 +11,8 @@ from ..generation import make_generator
 from ..grasps import load_grasps, save_grasps
 from ..io import atomic_write_text, json_safe
 from ..physics import METRIC_NAMES
-from .options import add_object_options, add_settings_option, load_object_from, parse_settings
+from .options import (add_object_options, add_settings_option, add_solver_iterations_option, load_object_from,
+                      parse_settings, solver_iterations)
 from .table import csv_text, text_table
 
 TABLE_COLUMNS = ["id", "force_closure", "epsilon", "min_grip_force_N", "lift_margin",
@@ -52,6 +53,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     force.add_argument("--force-factor", type=float, metavar="X", help="closing force: X times each grasp's MinGF")
     sim.add_argument("--workers", type=int, metavar="N",
                      help="trial processes (default: one per 16 grasps, at most one per CPU)")
+    add_solver_iterations_option(sim)
     out = p.add_mutually_exclusive_group()
     out.add_argument("--json", action="store_true", help="print a JSON list of per-grasp objects (inf as null)")
     out.add_argument("-o", "--output", metavar="FILE", help="write the metrics as CSV")
@@ -75,8 +77,9 @@ def run_generate(args: argparse.Namespace) -> int:
 
 
 def run_evaluate(args: argparse.Namespace) -> int:
-    if not args.sim and (args.force is not None or args.force_factor is not None or args.workers is not None):
-        raise ConfigError("--force, --force-factor and --workers set up the simulator: add --sim")
+    if not args.sim and any(v is not None for v in (args.force, args.force_factor, args.workers,
+                                                     args.solver_iterations)):
+        raise ConfigError("--force, --force-factor, --workers and --solver-iterations set up the simulator: add --sim")
     obj = load_object_from(args)
     grasp_set = load_grasps(args.grasps)
     evaluation = evaluate_grasps(obj, grasp_set.grasps, f_max_N=args.fmax, cone_edges=args.cone_edges)
@@ -86,7 +89,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
         from ..simulation.trials import SIM_COLUMNS, TrialSettings, sim_metrics
 
         settings = TrialSettings(force_N=args.force if args.force is not None else args.fmax,
-                                 force_factor=args.force_factor)
+                                 force_factor=args.force_factor, **solver_iterations(args))
         for row, sim in zip(rows, sim_metrics(obj, evaluation.grasps, settings, args.workers,
                                               min_grip_force_N=evaluation.metrics.min_grip_force_N)):
             row.update(sim)

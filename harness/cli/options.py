@@ -8,6 +8,7 @@ from typing import Any
 
 from ..errors import ConfigError
 from ..objects import GraspObject, load_object
+from ..simulation.trial import TrialSettings
 
 
 def add_object_options(parser: argparse.ArgumentParser) -> None:
@@ -50,3 +51,18 @@ def parse_settings(pairs: list[str]) -> dict[str, Any]:
         except json.JSONDecodeError:
             out[key] = value
     return out
+
+
+def add_solver_iterations_option(group) -> None:
+    group.add_argument("--solver-iterations", type=int, metavar="N",
+                       help=f"Bullet's solver iterations per trial step (default {TrialSettings.solver_iterations}, "
+                            "converged; 100 runs about 4× faster, but then some verdicts are the solver's)")
+
+
+def solver_iterations(args: argparse.Namespace) -> dict[str, int]:
+    """The trial settings' ``solver_iterations`` where the command line gives it."""
+    if args.solver_iterations is None:
+        return {}
+    if args.solver_iterations < 1:
+        raise ConfigError(f"--solver-iterations must be at least 1, not {args.solver_iterations}")
+    return {"solver_iterations": args.solver_iterations}
