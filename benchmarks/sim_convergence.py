@@ -6,7 +6,7 @@ else the trial's defaults). The most expensive setting (rate × iterations) is t
 trial whose verdict differs from it was not converged, so its verdict is the solver's, not the
 grasp's. Per setting: trials held of those run, the median and largest rotation relative to the
 palm (degrees; held means < 10°), the verdicts (held or not) that differ from the reference's,
-and the seconds taken (wall clock; compare only within one run).
+and the seconds taken (wall clock; compare only within one run); then the totals per setting.
 Run: python benchmarks/sim_convergence.py [--generators three-finger antipodal]
 [--objects mug tomato_soup_can] [-n 8] [--solvers 240:100 240:1000 960:1000]
 """
@@ -49,6 +49,7 @@ def main(argv=None) -> None:
     reference = settings[-1]
     print(f"| generator | object | steps/s | iterations | held | median / largest turn ° | verdicts ≠ "
           f"{reference[0]}:{reference[1]} | s |\n|---|---|---:|---:|---:|---:|---:|---:|")
+    totals = {setting: [0, 0, 0.0] for setting in settings}  # verdicts ≠ reference, trials, seconds
     for name in args.generators:
         for object_name in args.objects:
             obj = load_object(object_name)
@@ -64,9 +65,14 @@ def main(argv=None) -> None:
             for (rate, iterations), (results, seconds) in runs.items():
                 turns = np.array([r.rotation_deg for r in results])
                 changed = sum(r.success != c for r, c in zip(results, converged))
+                totals[rate, iterations] = [a + b for a, b in zip(totals[rate, iterations],
+                                                                  (changed, len(results), seconds))]
                 turn = f"{np.nanmedian(turns):.1f} / {np.nanmax(turns):.1f}" if len(turns) else "–"
                 print(f"| {name} | {object_name} | {rate} | {iterations} | {sum(r.success for r in results)}/"
                       f"{len(results)} | {turn} | {changed} | {seconds:.0f} |", flush=True)
+    print("\n| steps/s | iterations | verdicts ≠ reference | trials | s |\n|---:|---:|---:|---:|---:|")
+    for (rate, iterations), (changed, trials, seconds) in totals.items():
+        print(f"| {rate} | {iterations} | {changed} | {trials} | {seconds:.0f} |")
 
 
 if __name__ == "__main__":

@@ -34,14 +34,19 @@ from ..io import atomic_write_text
 from .cache import cache_folder
 
 CARRIAGE_JOINTS = ("carriage_x", "carriage_y", "carriage_z")
-#: masses of the simulated hand's parts, kg: light, as the carriage drives them stiffly
+#: masses of the simulated hand's parts, kg. Gravity acts on the object alone, so a finger's
+#: mass enters a trial only through its inertia (closing at 0.1 m/s; lift and shake accelerations
+#: of at most 0.6 and 1.6 m/s² along a carriage that drives it stiffly). It is chosen for Bullet's
+#: solver, which starts each step's articulated contacts from zero (no warm start): fingers
+#: lighter than the object they hold (a real Panda finger is 0.015 kg, a 3F phalanx about
+#: 0.07 kg) leave the object creeping round in a held grasp. At 240 steps a second and 1000
+#: iterations, 3 of 95 verdicts (antipodal and three-finger, six objects) differed from a reference
+#: at 960 steps a second with jaw fingers of 0.05 kg and phalanges of 0.1 kg; 1 of 95 at these
+#: (``benchmarks/sim_convergence.py``). A slide under its friction limit is the same either way
+#: (1.74 mm against the analytic 1.73 mm; ``tests/test_simulation.py``).
 PALM_MASS_KG = 0.5
-FINGER_MASS_KG = 0.05
-#: an articulated finger's links, kg: about an aluminium phalanx of the Robotiq 3F's size
-#: (0.028 × 0.016 × 0.057 m: 0.07 kg) with its pad. At 0.05 kg the solver does not converge on
-#: held three-finger grasps even at 1000 iterations (the light links between the 50 N·m hold
-#: motors and the object; ``benchmarks/sim_convergence.py``)
-PHALANX_MASS_KG = 0.1
+FINGER_MASS_KG = 0.5
+PHALANX_MASS_KG = 1.0
 CARRIAGE_MASS_KG = 0.1
 CARRIAGE_RANGE_M = 2.0
 FINGERTIPS = ("pads", "points")
