@@ -53,10 +53,10 @@ def parse_settings(pairs: list[str]) -> dict[str, Any]:
     return out
 
 
-def add_solver_iterations_option(group) -> None:
+def add_solver_iterations_option(group: argparse._ActionsContainer) -> None:
     group.add_argument("--solver-iterations", type=int, metavar="N",
                        help=f"Bullet's solver iterations per trial step (default {TrialSettings.solver_iterations}, "
-                            "converged; 100 runs about 4× faster, but then some verdicts are the solver's)")
+                            "converged; 200 runs about 4× faster, but then a few verdicts are the solver's)")
 
 
 def solver_iterations(args: argparse.Namespace) -> dict[str, int]:
