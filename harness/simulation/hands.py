@@ -42,8 +42,8 @@ CARRIAGE_JOINTS = ("carriage_x", "carriage_y", "carriage_z")
 #: 0.07 kg) leave the object creeping round in a held grasp. At 240 steps a second and 1000
 #: iterations, 3 of 95 verdicts (antipodal and three-finger, six objects) differed from a reference
 #: at 960 steps a second with jaw fingers of 0.05 kg and phalanges of 0.1 kg; 1 of 95 at these
-#: (``benchmarks/sim_convergence.py``). A slide under its friction limit is the same either way
-#: (1.74 mm against the analytic 1.73 mm; ``tests/test_simulation.py``).
+#: (``benchmarks/sim_convergence.py``). A slide where the load exceeds friction is the same either
+#: way (1.74 mm against the analytic 1.73 mm; ``tests/test_simulation.py``).
 PALM_MASS_KG = 0.5
 FINGER_MASS_KG = 0.5
 PHALANX_MASS_KG = 1.0
