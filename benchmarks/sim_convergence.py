@@ -65,8 +65,10 @@ def main(argv=None) -> None:
             for (rate, iterations), (results, seconds) in runs.items():
                 turns = np.array([r.rotation_deg for r in results])
                 changed = sum(r.success != c for r, c in zip(results, converged))
-                totals[rate, iterations] = [a + b for a, b in zip(totals[rate, iterations],
-                                                                  (changed, len(results), seconds))]
+                total = totals[rate, iterations]
+                total[0] += changed
+                total[1] += len(results)
+                total[2] += seconds
                 turn = f"{np.nanmedian(turns):.1f} / {np.nanmax(turns):.1f}" if len(turns) else "–"
                 print(f"| {name} | {object_name} | {rate} | {iterations} | {sum(r.success for r in results)}/"
                       f"{len(results)} | {turn} | {changed} | {seconds:.0f} |", flush=True)
