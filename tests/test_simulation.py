@@ -20,7 +20,7 @@ from harness.simulation import trial as trial_module
 from harness.simulation.decomposition import decompose
 from harness.simulation.hands import hand_model
 from harness.simulation.tally import OUTCOMES
-from harness.simulation.trial import HAND_FRICTION, Scene, TrialSettings, World, set_contact_materials
+from harness.simulation.trial import HAND_FRICTION, Scene, TrialSettings, World, configure_engine, set_contact_materials
 from harness.simulation.trials import SIM_COLUMNS, TrialPool, sim_metrics, simulate_grasps, trial_specs
 
 MASS_KG, MU, GAMMA_M = 0.3, 0.5, 0.004
@@ -68,9 +68,10 @@ def test_bodies_carry_the_friction_the_model_uses(box, cache):
 def slide_and_spin(load: float, spin: bool) -> float:
     """A body of the object's material (mu, gamma) on a plane of the hand's (1, no spin), pushed
     (a box, horizontal force ``load`` N) or twisted (a ball, torque ``load`` N·m) for 1 s; returns
-    its speed (m/s or rad/s)."""
+    its speed (m/s or rad/s), under the trial's engine parameters."""
     c = pybullet.connect(pybullet.DIRECT)
     try:
+        configure_engine(c, TrialSettings())
         pybullet.setGravity(0, 0, -9.81, physicsClientId=c)
         plane = pybullet.createMultiBody(0, pybullet.createCollisionShape(pybullet.GEOM_BOX, halfExtents=[1, 1, 0.05],
                                                                           physicsClientId=c), basePosition=[0, 0, -0.05],

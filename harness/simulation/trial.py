@@ -243,6 +243,17 @@ class TrialSpec:
     force_N: float
 
 
+def configure_engine(client: int, settings: TrialSettings) -> None:
+    """A trial's engine parameters on a client: its fixed time step, its solver iterations all run
+    every step (no early exit on a small residual), and Bullet's sequential-impulse solver, named
+    although it is PyBullet's default: PyBullet's MLCP solvers (Dantzig, PGS) leave out spinning
+    friction, so a ball held at 0.95 × its spin limit turned at 25 rad/s under them."""
+    pybullet.setPhysicsEngineParameter(fixedTimeStep=settings.time_step_s,
+                                       numSolverIterations=int(settings.solver_iterations), numSubSteps=0,
+                                       deterministicOverlappingPairs=1, solverResidualThreshold=0.0,
+                                       constraintSolverType=pybullet.CONSTRAINT_SOLVER_LCP_SI, physicsClientId=client)
+
+
 def set_contact_materials(body: int, links: list[int], lateral: float, spinning: float, client: int) -> None:
     """Friction of a body's links (-1: the base); rolling friction off."""
     for link in links:
@@ -293,9 +304,7 @@ class World:
         self.scene = scene
         s = self.settings = scene.settings
         self.client = c = pybullet.connect(pybullet.DIRECT)
-        pybullet.setPhysicsEngineParameter(fixedTimeStep=s.time_step_s, numSolverIterations=int(s.solver_iterations),
-                                           numSubSteps=0, deterministicOverlappingPairs=1, solverResidualThreshold=0.0,
-                                           physicsClientId=c)
+        configure_engine(c, s)
         pybullet.setGravity(0, 0, 0, physicsClientId=c)
         self.object, self.inertial_orientation = object_body(c, scene.pieces, scene.mass_kg, scene.com_m,
                                                              scene.inertia_kg_m2, scene.mu, scene.gamma_m)
