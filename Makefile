@@ -5,6 +5,10 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 READY := $(VENV)/.ready
 CACHE := .cache
+# two test processes (pytest-xdist), each file's tests in one of them, so that a module's costly
+# fixture (Dex-Net's 200 reference grasps, a trained tokenizer) is built once: 14 min against 20
+# in one process on a 2-core machine
+PYTEST := $(BIN)/python -m pytest -n 2 --dist loadfile
 
 .PHONY: setup demo test test-quick bench clean
 
@@ -23,10 +27,10 @@ demo: $(READY)
 	$(BIN)/advgrasp demo
 
 test: $(READY)
-	$(BIN)/python -m pytest
+	$(PYTEST)
 
 test-quick: $(READY)
-	$(BIN)/python -m pytest -m "not slow"
+	$(PYTEST) -m "not slow"
 
 bench: $(READY)
 	$(BIN)/python benchmarks/run.py
