@@ -7,12 +7,18 @@ envelope of the surface within its footprint: the convex hull of the surface the
 first meets a set where it meets its hull). So a grasp's collision shape is:
 
 - a *pad piece* under each of its contacts: the convex hull of the mesh's faces clipped to the
-  pad's footprint prism (grown by :data:`FOOTPRINT_MARGIN_M`) and of their copies
-  ``PATCH_THICKNESS_M`` deeper along the pad's travel: its surface facing the pad is the mesh's
-  envelope under the pad, exactly;
+  pad's footprint prism, within :data:`REACH_DEPTH_M` of the contact along the pad's travel,
+  and of their copies ``PATCH_THICKNESS_M`` deeper: its surface facing the pad is the mesh's
+  envelope under the pad, exactly. The prism is the footprint itself, not grown: on a concave
+  surface (a mug's inner wall) the surface just outside the pad rises towards it, and a hull
+  taken over a wider prism stands before what the pad touches (0.5–0.7 mm on the mug). The prism stops that
+  close to the contact because further along it meets other parts of the object (a mug's far
+  wall, its handle) that lie beyond the finger and that the pad cannot reach;
 - the object's coarse pieces, those that reach under a pad cut back behind it: each is clipped
   by the plane across the pad's travel through the deepest point of its pad piece (a convex piece
-  stays convex when clipped by a plane), so that no coarse piece stands before a pad piece.
+  stays convex when clipped by a plane), so that no coarse piece stands before a pad piece. A
+  piece that lies wholly more than ``REACH_DEPTH_M`` before the contact is another part of the
+  object beyond the finger and is kept whole.
 
 :func:`pad_gap` measures what a pad feels: for the pad at rest and tilted by
 ±:data:`GAP_TILT_RAD`, the difference between where it first touches the collision shape (the
@@ -37,10 +43,8 @@ from .decomposition import ConvexPieces
 
 #: how deep a pad piece reaches behind the surface, m
 PATCH_THICKNESS_M = 0.003
-#: how far beyond the pad's footprint a pad piece reaches, m
-FOOTPRINT_MARGIN_M = 0.001
-#: how much deeper than the pad's contact a pad piece takes the surface, m (deeper, a pad at rest
-#: or tilted a little cannot reach it)
+#: how much deeper (and shallower) than the pad's contact a pad piece takes the surface, m
+#: (deeper, a pad at rest or tilted a little cannot reach it; shallower lies beyond the pad)
 REACH_DEPTH_M = 0.004
 #: the largest distance allowed between what a pad feels on the collision shape and on the mesh, m
 MAX_GAP_M = 0.0002
@@ -68,32 +72,39 @@ class Footprints:
 
 
 def grasp_footprints(grasp: Grasp, gripper) -> Footprints:
-    """The pads of a grasp at its contacts: a parallel jaw's pads, travelling along its closing
-    axis, across its pose's x and z; an articulated hand's link faces, squares of its largest
-    link's face across the contacts' normals."""
+    """The pads of a grasp at rest on its contacts. An articulated hand's link faces travel along
+    the contacts' normals, squares of its largest link's face. A parallel jaw's pads lie across
+    the pose's x and z: travelling along the closing axis where a pad touches at a point or along
+    an edge, along the contact's normal where it rests on an area (a flat pad pressed on a face
+    lies in its plane; the object may have turned while the jaws squeezed it, so the pose's axis
+    is where the pads started, and on the mug's inner wall it misses the touch by 1.4 mm)."""
     c = grasp.contacts
+    normals = np.asarray(c.normals, dtype=np.float64)
     if isinstance(gripper, ArticulatedGripper):
         half = np.full(2, 0.5 * max(gripper.link_boxes[:, 0].max(), gripper.link_boxes[:, 2].max()))
-        a, b = perpendiculars(c.normals)
-        return Footprints(c.points, c.normals, np.stack([a, b], axis=1), np.tile(half, (len(c), 1)))
+        a, b = perpendiculars(normals)
+        return Footprints(c.points, normals, np.stack([a, b], axis=1), np.tile(half, (len(c), 1)))
     y = grasp.pose[:3, 1]
-    directions = np.where((c.fingers == 0)[:, None], -y, y)  # finger 0 closes towards −y
-    axes = np.repeat(np.stack([grasp.pose[:3, 0], grasp.pose[:3, 2]])[None], len(c), axis=0)
+    closing = np.where((c.fingers == 0)[:, None], -y, y)  # finger 0 closes towards −y
+    area = np.zeros(len(c), dtype=bool) if c.patch_radius_m is None else np.asarray(c.patch_radius_m) > 0
+    directions = np.where(area[:, None], normals, closing)
+    x = grasp.pose[:3, 0] - (directions @ grasp.pose[:3, 0])[:, None] * directions
+    x /= np.linalg.norm(x, axis=1, keepdims=True)
     half = np.asarray(gripper.pad_half_extents_m, dtype=np.float64)
-    return Footprints(c.points, directions, axes, np.tile(half, (len(c), 1)))
+    return Footprints(c.points, directions, np.stack([x, np.cross(directions, x)], axis=1), np.tile(half, (len(c), 1)))
 
 
 def clip_to_footprint(surface: Surface, point: np.ndarray, direction: np.ndarray, axes: np.ndarray,
                       half: np.ndarray) -> np.ndarray:
     """(n, 3) the vertices of the mesh's faces clipped to the footprint prism (a rectangle across
-    ``direction`` through ``point``) down to ``REACH_DEPTH_M`` beyond ``point`` along it, m."""
+    ``direction`` through ``point``) within ``REACH_DEPTH_M`` of ``point`` along it, m."""
     rel = surface.triangles - point
     u, s, h = rel @ axes[0], rel @ axes[1], rel @ direction
     near = (u.max(axis=1) >= -half[0]) & (u.min(axis=1) <= half[0]) & (s.max(axis=1) >= -half[1]) & \
-        (s.min(axis=1) <= half[1]) & (h.min(axis=1) <= REACH_DEPTH_M)
+        (s.min(axis=1) <= half[1]) & (h.min(axis=1) <= REACH_DEPTH_M) & (h.max(axis=1) >= -REACH_DEPTH_M)
     out = []
     planes = ((axes[0], half[0]), (-axes[0], half[0]), (axes[1], half[1]), (-axes[1], half[1]),
-              (direction, REACH_DEPTH_M))
+              (direction, REACH_DEPTH_M), (-direction, REACH_DEPTH_M))
     for tri in surface.triangles[near]:
         polygon = list(tri)
         for axis, limit in planes:
@@ -162,7 +173,7 @@ def patched_shape(pieces: ConvexPieces, vertices: np.ndarray, faces: np.ndarray,
     surface = Surface(vertices, faces)
     pad_pieces, cuts = [], []
     for point, direction, axes, half in zip(pads.points, pads.directions, pads.axes, pads.half_extents):
-        points = clip_to_footprint(surface, point, direction, axes, half + FOOTPRINT_MARGIN_M)
+        points = clip_to_footprint(surface, point, direction, axes, half)
         if len(points) < 3:
             continue
         deepest = float(np.max(points @ direction))
@@ -172,12 +183,14 @@ def patched_shape(pieces: ConvexPieces, vertices: np.ndarray, faces: np.ndarray,
         except QhullError:
             continue
         pad_pieces.append(np.ascontiguousarray(piece))
-        cuts.append((point, direction, float(np.max(np.hypot(*half))) + FOOTPRINT_MARGIN_M, deepest))
+        cuts.append((point, direction, float(np.max(np.hypot(*half))), deepest))
     coarse, clipped = [], 0
     for piece, planes in zip(pieces.vertices, pieces.halfspaces):
         kept = piece
         for point, direction, reach, deepest in cuts:
             if np.max(planes[:, :3] @ point + planes[:, 3]) > reach:  # the piece is farther than the pad reaches
+                continue
+            if np.max(piece @ direction) < point @ direction - REACH_DEPTH_M:  # wholly before the pad: beyond the finger
                 continue
             cut = clip(kept, direction, deepest)
             clipped += cut is None or cut.shape != kept.shape or not np.allclose(cut, kept)
@@ -187,8 +200,7 @@ def patched_shape(pieces: ConvexPieces, vertices: np.ndarray, faces: np.ndarray,
         if kept is not None:
             coarse.append(np.ascontiguousarray(kept))
     record = {"method": "pad pieces", "coarse": dict(pieces.record), "coarse_clipped": int(clipped),
-              "pad_pieces": len(pad_pieces), "patch_thickness_m": PATCH_THICKNESS_M,
-              "footprint_margin_m": FOOTPRINT_MARGIN_M}
+              "pad_pieces": len(pad_pieces), "patch_thickness_m": PATCH_THICKNESS_M}
     return PatchedShape(replace(pieces, vertices=tuple(coarse) + tuple(pad_pieces), record=record), len(coarse),
                         int(clipped))
 
@@ -216,7 +228,9 @@ def pad_gap(shape: PatchedShape, vertices: np.ndarray, faces: np.ndarray, pads: 
     moving = Pads(np.array(centres), np.array(directions), np.array(axes), np.array(halves),
                   np.full(len(centres), 2 * STANDOFF_M + REACH_DEPTH_M))
     on_mesh = touch_pads(mesh, moving, pad_candidates(mesh, moving, 0.0))
-    on_shape = touch_pads(soup, moving, np.tile(np.arange(len(soup.faces)), (len(moving), 1)))
+    # the faces in each pad's swept footprint from its start on: a piece wholly behind the pad
+    # (a far wall beyond the finger) is not under it, one the pad starts in is (INSIDE)
+    on_shape = touch_pads(soup, moving, pad_candidates(soup, moving, 0.0))
     touched = on_mesh.status == HIT
     if not touched.any():
         return 0.0
