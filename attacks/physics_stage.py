@@ -23,6 +23,7 @@ round, so an interrupted run resumes inside the stage to the same result.
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import asdict, dataclass, field, replace
 from typing import Callable
 
@@ -104,6 +105,7 @@ class PhysicsStage:
         self.problem, self.objective, self.held = problem, objective, list(held)
         self.screen, self.schedule, self.settings, self.seed = screen, schedule, settings, seed
         self.attacked = [int(i) for i in objective.attacked]
+        self._memo: dict[str, tuple] = {}
 
     def run(self, candidates: list[tuple[float, np.ndarray]], state: StageState | None,
             on_checkpoint: Callable[[StageState], None]) -> tuple[np.ndarray, StageState]:
@@ -149,15 +151,24 @@ class PhysicsStage:
     def _fails(self, params: np.ndarray, tried: list[int], known: list[int]) -> list[int]:
         """The held grasps that fail on the candidate: ``known`` (kept from before) and those of
         ``tried`` whose screening trial does not hold."""
-        adversarial = self.problem.deformed(params)
-        contacts = self.objective.contacts_on(adversarial)
+        adversarial, contacts = self._closed(params)
         found = self.screen(adversarial, params, contacts, tried) if tried else {}
         return sorted(set(known) | {i for i, r in found.items() if held_in_sim(r) is not True})
 
+    def _closed(self, params: np.ndarray) -> tuple:
+        """The candidate's adversarial object and the grasps' contacts on it; the last few are
+        kept, since a round asks for the current candidate's and its move's more than once."""
+        key = hashlib.sha256(np.ascontiguousarray(params, dtype=np.float64).tobytes()).hexdigest()
+        if key not in self._memo:
+            adversarial = self.problem.deformed(params)
+            self._memo[key] = (adversarial, self.objective.contacts_on(adversarial))
+            while len(self._memo) > 3:
+                self._memo.pop(next(iter(self._memo)))
+        return self._memo[key]
+
     def _moved(self, before: np.ndarray, after: np.ndarray) -> set[int]:
         """The grasps whose contacts a move shifted by more than :data:`MOVED_M`."""
-        a = self.objective.contacts_on(self.problem.deformed(before))
-        b = self.objective.contacts_on(self.problem.deformed(after))
+        a, b = self._closed(before)[1], self._closed(after)[1]
         out = set()
         for i in self.held:
             if a[i] is None or b[i] is None or a[i].points.shape != b[i].points.shape or \

@@ -161,7 +161,10 @@ class RunDirectory:
         path = self.file(CHECKPOINT)
         if path.is_file():
             replace_file(path, self.file(PREVIOUS_CHECKPOINT))
-        write_json(path, {**data, "sha256": _digest(data)})
+        # compact: json's C encoder writes it (an indented document goes through its pure-Python
+        # one, 0.4 s for a 3 MB search state, after each of the physics stage's candidates)
+        safe = json_safe(data)
+        atomic_write_text(path, json.dumps({**safe, "sha256": _digest(safe)}) + "\n")
 
     def read_checkpoint(self, fingerprint: str) -> dict | None:
         """The last checkpoint of the run with this fingerprint that reads back whole: the
@@ -196,8 +199,9 @@ class RunDirectory:
 
 
 def _digest(data: dict) -> str:
-    """A checksum of a JSON document's content (a flipped bit in a number still parses)."""
-    return hashlib.sha256(json.dumps(json_safe(data), sort_keys=True).encode()).hexdigest()
+    """A checksum of a JSON document's content (plain JSON values: a flipped bit in a number still
+    parses)."""
+    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
 
 def _checked(path: Path, fingerprint: str) -> tuple[dict | None, str]:

@@ -62,8 +62,8 @@ class SearchState:
 
     def to_json(self) -> dict:
         out = asdict(self)
-        for key in ("current", "best"):
-            out[key] = getattr(self, key).tolist()
+        for key in ("current", "best"):  # sparse: most of a cage's controls stay put
+            out[key] = {**sparse(getattr(self, key)), "n": len(getattr(self, key))}
         for key in ("current_loss", "best_loss"):
             out[key] = repr(float(getattr(self, key)))  # exact, inf included
         return out
@@ -71,8 +71,10 @@ class SearchState:
     @classmethod
     def from_json(cls, data: dict) -> "SearchState":
         data = {"extra": {}, "elite": {}, **data}
-        for key in ("current", "best"):
-            data[key] = np.array(data[key], dtype=np.float64).reshape(-1, 3)
+        for key in ("current", "best"):  # a checkpoint written before 2026-12-22 holds them dense
+            stored = data[key]
+            data[key] = dense(stored, int(stored["n"])) if isinstance(stored, dict) else \
+                np.array(stored, dtype=np.float64).reshape(-1, 3)
         for key in ("current_loss", "best_loss"):
             data[key] = float(data[key])
         return cls(**data)

@@ -80,6 +80,18 @@ class ConvexPieces:
         """One (m_i, 4) array per piece: outward unit normals and offsets, ``n·x + d ≤ 0`` inside."""
         return tuple(ConvexHull(v).equations for v in self.vertices)
 
+    def with_surface(self, surface_vertices: np.ndarray, near_m: float) -> list[np.ndarray]:
+        """Each piece's vertices and those of ``surface_vertices`` (V, 3) m inside it or within
+        ``near_m`` of its faces (:func:`deform_pieces`); kept per surface, since an attack moves
+        the same pieces with every candidate it tries."""
+        surface = np.ascontiguousarray(surface_vertices, dtype=np.float64).reshape(-1, 3)
+        key = (hashlib.sha256(surface.tobytes()).hexdigest(), float(near_m))
+        memo = self.__dict__.setdefault("_with_surface", {})  # a frozen dataclass's own cache
+        if key not in memo:
+            memo[key] = [np.concatenate([v, surface[(surface @ h[:, :3].T + h[:, 3]).max(axis=1) <= near_m]])
+                         for v, h in zip(self.vertices, self.halfspaces)]
+        return memo[key]
+
     @cached_property
     def volume_m3(self) -> float:
         """The summed volume of the pieces (overlaps counted twice), m³."""
@@ -279,11 +291,7 @@ def deform_pieces(pieces: ConvexPieces, deform_fn: Callable[[np.ndarray], np.nda
     faces (module docstring), and keeps every vertex of its new hull. Check the result with
     :func:`coverage`.
     """
-    groups = list(pieces.vertices)
-    if surface_vertices is not None:
-        surface = np.asarray(surface_vertices, dtype=np.float64).reshape(-1, 3)
-        groups = [np.concatenate([v, surface[(surface @ h[:, :3].T + h[:, 3]).max(axis=1) <= near_m]])
-                  for v, h in zip(groups, pieces.halfspaces)]
+    groups = list(pieces.vertices) if surface_vertices is None else pieces.with_surface(surface_vertices, near_m)
     points = np.concatenate(groups)
     moved = np.asarray(deform_fn(points), dtype=np.float64)
     if moved.shape != points.shape or not np.isfinite(moved).all():
