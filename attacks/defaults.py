@@ -3,8 +3,11 @@
 
 Where a front end must differ it says so here and in its help: the pytest plugin's attacks default
 to :data:`PLUGIN_ITERATIONS` evaluations, because a robustness suite runs an attack per test case
-and must stay a test, not a study; and it plans again on the adversarial object only with an
-installed generator (a conftest's own planner cannot be found again by name).
+and must stay a test, not a study; its ``--advgrasp-quick`` look caps them at
+:data:`QUICK_ITERATIONS` and the physics stage at :data:`QUICK_PHYSICS_STAGE` (a stage sized for a
+2000-evaluation search costs five times a 30-evaluation one); and it plans again on the
+adversarial object only with an installed generator (a conftest's own planner cannot be found
+again by name).
 """
 
 from __future__ import annotations
@@ -13,6 +16,8 @@ from dataclasses import dataclass
 
 # the simulators that can try the grasps (``--engine``), listed with the engines' settings
 from harness.simulation.settings import DEFAULT_ENGINE, ENGINES  # noqa: F401
+
+from .physics_stage import PhysicsStageSettings
 
 
 @dataclass(frozen=True)
@@ -49,3 +54,4 @@ DEFAULTS = AttackDefaults()
 #: the pytest plugin's budget of evaluations per attack (module docstring), and its quick cap
 PLUGIN_ITERATIONS = 200
 QUICK_ITERATIONS = 30
+QUICK_PHYSICS_STAGE = PhysicsStageSettings(candidates=2, rounds=3)

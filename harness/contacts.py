@@ -68,10 +68,12 @@ class Surface:
         reach = float(np.linalg.norm(tri - centroid[:, None], axis=2).max())
         return cKDTree(centroid), reach
 
-    def faces_near(self, points: np.ndarray, radius: float) -> list[np.ndarray]:
-        """For each point (k, 3), the faces with any part possibly within ``radius`` of it."""
+    def faces_near(self, points: np.ndarray, radius: float | np.ndarray) -> list[np.ndarray]:
+        """For each point (k, 3), the faces with any part possibly within ``radius`` (one, or (k,)
+        one per point) of it, in ascending order."""
         tree, reach = self._centroid_tree
-        return [np.array(sorted(ids), dtype=np.int64) for ids in tree.query_ball_point(points, radius + reach)]
+        return [np.array(sorted(ids), dtype=np.int64)
+                for ids in tree.query_ball_point(points, np.asarray(radius, dtype=np.float64) + reach)]
 
     def first_hits(self, origins: np.ndarray, dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Distance to and face of the first hit of each ray (inf and -1 on a miss), whole mesh.

@@ -43,6 +43,9 @@ budget_m = 0.002
 iterations = 30
 checkpoint_every = 10
 replan = false
+physics = { candidates = 2, rounds = 2 }
+[simulation.bullet]
+iterations = 50
 """
 
 

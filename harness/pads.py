@@ -232,17 +232,25 @@ def padded(groups: list[np.ndarray]) -> np.ndarray:
 def pad_candidates(surface: Surface, pads: Pads, margin_m: float) -> np.ndarray:
     """(k, C) the faces (-1 padding) that may lie in each pad's swept footprint: its rectangle
     grown by ``margin_m``, from ``margin_m`` behind its start to as far past its travel (the
-    faces near the swept box first, from the mesh's tree of face centroids)."""
+    faces near the swept box first, from the mesh's tree of face centroids; then every pad's
+    faces tested at once, in chunks whose arrays stay within ``CHUNK_WORK`` cells)."""
     middle = pads.centres + 0.5 * pads.travel[:, None] * pads.directions
     reach = np.sqrt(np.sum((pads.half_extents + margin_m) ** 2, axis=1) + (0.5 * pads.travel + margin_m) ** 2)
-    nearby = [surface.faces_near(m[None], float(r))[0] for m, r in zip(middle, reach)]
+    nearby = padded(surface.faces_near(middle, reach))
+    size = max(1, CHUNK_WORK // max(1, nearby.shape[1] * 9))
     groups = []
-    for i, near_faces in enumerate(nearby):
-        tri = surface.triangles[near_faces]
-        rel = tri - pads.centres[i]
-        u, s, h = rel @ pads.axes[i, 0], rel @ pads.axes[i, 1], rel @ pads.directions[i]
-        hx, hz = pads.half_extents[i] + margin_m
-        near = ((u.min(axis=1) <= hx) & (u.max(axis=1) >= -hx) & (s.min(axis=1) <= hz) & (s.max(axis=1) >= -hz)
-                & (h.max(axis=1) >= -margin_m) & (h.min(axis=1) <= pads.travel[i] + margin_m))
-        groups.append(near_faces[near])
+    for i in range(0, len(pads), size):
+        rows = slice(i, i + size)
+        faces = nearby[rows]
+        valid = faces >= 0
+        rel = surface.triangles[np.where(valid, faces, 0)] - pads.centres[rows, None, None, :]  # (k, C, 3, 3)
+        frame = np.stack([pads.axes[rows, 0], pads.axes[rows, 1], pads.directions[rows]], axis=2)  # (k, 3, 3)
+        local = rel.reshape(len(faces), -1, 3) @ frame  # (k, 3C, 3): u, s, h of every vertex
+        a, b, c = (local[:, v::3] for v in range(3))  # each face's three vertices, (k, C, 3)
+        low, high = np.minimum(np.minimum(a, b), c), np.maximum(np.maximum(a, b), c)
+        hx, hz = (pads.half_extents[rows] + margin_m).T[:, :, None]
+        near = valid & (low[..., 0] <= hx) & (high[..., 0] >= -hx) & (low[..., 1] <= hz) & \
+            (high[..., 1] >= -hz) & (high[..., 2] >= -margin_m) & \
+            (low[..., 2] <= pads.travel[rows, None] + margin_m)
+        groups += [row[keep] for row, keep in zip(faces, near)]
     return padded(groups)

@@ -242,7 +242,8 @@ def test_annealing_cools_over_the_whole_run_whatever_its_length(mug, tmp_path, i
     schedule = AnnealingSchedule()
     for moves, levels in ((None, TEMPERATURE_LEVELS), (40, -(-iterations // 40))):
         run_dir = tmp_path / f"moves-{moves}"
-        attack(*mug, run_dir, iterations=iterations, schedule=replace(schedule, moves_per_temperature=moves))
+        obj, grasps = mug  # two grasps: the schedule does not depend on them
+        attack(obj, grasps[:2], run_dir, iterations=iterations, schedule=replace(schedule, moves_per_temperature=moves))
         with open(run_dir / "history.csv") as f:
             temperatures = [float(row["temperature"]) for row in csv.DictReader(f)]
         assert len(temperatures) == iterations

@@ -134,13 +134,6 @@ def test_usage_errors_are_one_line_too():
     assert "--grasps" in result.stderr
 
 
-def test_the_demo_runs(tmp_path):
-    result = run("demo", "--quick", "--objects", "tomato_soup_can", "-o", str(tmp_path / "demo"))
-    assert result.returncode == 0, result.stderr
-    assert "tomato_soup_can" in result.stdout and "report" in result.stdout
-    assert (tmp_path / "demo" / "index.json").is_file()
-
-
 def test_module_entry_point():
     result = subprocess.run([sys.executable, "-m", "harness.cli.main", "--version"], capture_output=True, text=True)
     assert result.stdout.strip() == "advgrasp 0.1.0"

@@ -23,7 +23,8 @@ from harness.suite.orchestrator import make_executor, run_suite
 from harness.suite.spec import load_suite
 
 
-def suite_file(tmp_path: Path, seeds=(0, 1), iterations=20, budgets="budget_m = 0.002", trials=False) -> Path:
+def suite_file(tmp_path: Path, seeds=(0, 1), iterations=20, budgets="budget_m = 0.002", trials=False,
+               checkpoint_every=40) -> Path:
     path = tmp_path / "suite.toml"
     path.write_text(textwrap.dedent(f"""\
         [suite]
@@ -41,15 +42,17 @@ def suite_file(tmp_path: Path, seeds=(0, 1), iterations=20, budgets="budget_m = 
         [[attacks]]
         search = "annealing"
         iterations = {iterations}
-        checkpoint_every = 40
+        checkpoint_every = {checkpoint_every}
         replan = false
-        """) + budgets + "\n" + ("" if trials else SIMULATION_OFF))
+        """) + budgets + "\n" + (SMALL_PHYSICS_STAGE if trials else SIMULATION_OFF))
     return path
 
 
 #: most of these suites test the orchestration (workers, kills, Ctrl-C): trials would only lengthen
 #: each job (the trials and the physics stage are tested with the attack itself)
 SIMULATION_OFF = "\n[simulation]\nenabled = false\n"
+#: and those with trials keep the physics stage small: two candidates, two rounds
+SMALL_PHYSICS_STAGE = "physics = { candidates = 2, rounds = 2 }\n"
 
 
 def run(path: Path, kind="local", workers=2, output=None):
@@ -110,7 +113,7 @@ def kill_the_first_job_with_a_checkpoint(suite, killed: list, finished: threadin
 @pytest.mark.slow
 @pytest.mark.parametrize("kind", ["local", "dask"])
 def test_a_killed_worker_costs_only_its_job_which_a_rerun_completes(tmp_path, kind):
-    path = suite_file(tmp_path, seeds=(0, 1, 2), iterations=100)
+    path = suite_file(tmp_path, seeds=(0, 1, 2), iterations=40, checkpoint_every=10)
     suite = load_suite(path)
     killed: list = []
     finished = threading.Event()
@@ -130,12 +133,12 @@ def test_a_killed_worker_costs_only_its_job_which_a_rerun_completes(tmp_path, ki
     _, again = run(path, kind)
     assert again.count(DONE) == 3
     finished = results(suite.output / "runs" / killed[0])
-    assert finished["status"] == "complete" and finished["search"]["evaluations"] == 100
+    assert finished["status"] == "complete" and finished["search"]["evaluations"] == 40
 
 
 @pytest.mark.slow
 def test_ctrl_c_keeps_what_was_done_and_the_index_says_what_was_pending(tmp_path):
-    path = suite_file(tmp_path, seeds=(0, 1, 2), iterations=100)
+    path = suite_file(tmp_path, seeds=(0, 1, 2), iterations=40, checkpoint_every=10)
     output = tmp_path / "out"
     # A terminal's process takes Ctrl-C; one started in the background by a non-interactive shell
     # (as CI may start the tests) inherits SIGINT ignored, so restore the default first.

@@ -26,7 +26,7 @@ import pytest
 
 from attacks.config import AttackConfig, GeneratorSpec
 from attacks.constraints import Budget
-from attacks.defaults import DEFAULTS, PLUGIN_ITERATIONS, QUICK_ITERATIONS
+from attacks.defaults import DEFAULTS, PLUGIN_ITERATIONS, QUICK_ITERATIONS, QUICK_PHYSICS_STAGE
 from attacks.registry import make_recipe, recipe_names
 from harness.errors import AdvGraspError, ConfigError, PluginError
 from harness.evaluate import evaluate_grasps
@@ -185,7 +185,8 @@ class Harness:
             ``trial=TrialSettings(...)`` in ``config`` names, else :data:`DEFAULTS.engine`)
         iterations : objective evaluations (default ``PLUGIN_ITERATIONS``, 200: a test suite runs
             an attack per case, where the CLI's 2000 suit a study; ``--advgrasp-quick`` caps them at
-            ``QUICK_ITERATIONS``, 30)
+            ``QUICK_ITERATIONS``, 30, and the physics stage at ``QUICK_PHYSICS_STAGE``: 2
+            candidates, 3 rounds)
         config : further :class:`~attacks.config.AttackConfig` settings (``objective``, ``stages``,
             ``replan``, ...). Re-planning is on, as everywhere, for grasps of an installed
             generator; grasps of a conftest's own planner or given as a list are not planned
@@ -251,6 +252,7 @@ class Harness:
         wanted = PLUGIN_ITERATIONS if iterations is None else int(iterations)
         if self._options.quick:
             wanted = min(wanted, QUICK_ITERATIONS)
+            config.setdefault("physics", QUICK_PHYSICS_STAGE)
         return AttackConfig(budget=Budget(float(budget_m)), iterations=wanted, search=search, simulate=bool(sim),
                             **config)
 

@@ -25,7 +25,8 @@ def add_options(parser: pytest.Parser) -> None:
                          "use S where a test passes no seed (default 0)")
     group.addoption("--advgrasp-quick", action="store_true",
                     help="smaller searches for a fast local run: every attack stops after "
-                         "a few dozen objective evaluations")
+                         "a few dozen objective evaluations, and its physics stage screens 2 candidates "
+                         "and refines for 3 rounds")
     group.addoption("--advgrasp-save", metavar="NAME",
                     help="save the session's figures as the baseline NAME (see --advgrasp-baselines)")
     group.addoption("--advgrasp-compare", metavar="NAME",

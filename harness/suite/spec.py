@@ -24,6 +24,7 @@
     iterations = 2000            # attacks.defaults, as for the CLI
     # volume_bound = 0.05, register, replan, checkpoint_every, label, deformation = "lattice",
     # objective = { ... } (ObjectiveSettings), schedule = { ... } (AnnealingSchedule),
+    # physics = { candidates = 5, rounds = 12 } (PhysicsStageSettings), physics_stage = false,
     # search_settings = { ... }, deformation_settings = { ... } (a plugin's own)
 
     [simulation]                 # trials before and after (on by default: attacks.defaults)
