@@ -11,9 +11,10 @@ first meets a set where it meets its hull). So a grasp's collision shape is:
   and of their copies ``PATCH_THICKNESS_M`` deeper: its surface facing the pad is the mesh's
   envelope under the pad, exactly. The prism is the footprint itself, not grown: on a concave
   surface (a mug's inner wall) the surface just outside the pad rises towards it, and a hull
-  taken over a wider prism stands before what the pad touches (0.5–0.7 mm on the mug). The prism stops that
-  close to the contact because further along it meets other parts of the object (a mug's far
-  wall, its handle) that lie beyond the finger and that the pad cannot reach;
+  taken over a wider prism stands before what the pad touches (0.7–0.8 mm on the mug). The
+  prism stops that close to the contact because further along it meets other parts of the
+  object (a mug's far wall, its handle) that lie beyond the finger and that the pad cannot
+  reach;
 - the object's coarse pieces, those that reach under a pad cut back behind it: each is clipped
   by the plane across the pad's travel through the deepest point of its pad piece (a convex piece
   stays convex when clipped by a plane), so that no coarse piece stands before a pad piece. A
