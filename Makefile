@@ -6,8 +6,8 @@ BIN := $(VENV)/bin
 READY := $(VENV)/.ready
 CACHE := .cache
 # two test processes (pytest-xdist), each file's tests in one of them, so that a module's costly
-# fixture (Dex-Net's 200 reference grasps, a trained tokenizer) is built once: 14 min against 20
-# in one process on a 2-core machine
+# fixture (Dex-Net's 200 reference grasps, a trained tokenizer) is built once (about 18 min on a
+# 2-core machine, set-up included)
 PYTEST := $(BIN)/python -m pytest -n 2 --dist loadfile
 
 .PHONY: setup demo test test-quick bench clean
