@@ -23,8 +23,7 @@ import numpy as np
 from harness.errors import ConfigError
 from harness.evaluate import physics_for
 from harness.finger_closing import close_fingers
-from harness.settling import settle_fingers
-from harness.settling import DEFAULT_CONTACT_MODEL, check_contact_model
+from harness.settling import DEFAULT_CONTACT_MODEL, check_contact_model, settle_fingers
 from harness.generation import SampledGenerator, distinct_best, require_at_least, settings_from
 from harness.geometry import perpendiculars
 from harness.grasps import Grasp

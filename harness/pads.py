@@ -243,10 +243,8 @@ def pad_candidates(surface: Surface, pads: Pads, margin_m: float) -> np.ndarray:
         rows = slice(i, i + size)
         faces = nearby[rows]
         valid = faces >= 0
-        rel = surface.triangles[np.where(valid, faces, 0)] - pads.centres[rows, None, None, :]  # (k, C, 3, 3)
-        frame = np.stack([pads.axes[rows, 0], pads.axes[rows, 1], pads.directions[rows]], axis=2)  # (k, 3, 3)
-        local = rel.reshape(len(faces), -1, 3) @ frame  # (k, 3C, 3): u, s, h of every vertex
-        a, b, c = (local[:, v::3] for v in range(3))  # each face's three vertices, (k, C, 3)
+        local = _frame(surface.triangles[np.where(valid, faces, 0)], pad_rows(pads, rows))  # (k, C, 3, 3)
+        a, b, c = local[:, :, 0], local[:, :, 1], local[:, :, 2]  # each face's three vertices' (u, s, h)
         low, high = np.minimum(np.minimum(a, b), c), np.maximum(np.maximum(a, b), c)
         hx, hz = (pads.half_extents[rows] + margin_m).T[:, :, None]
         near = valid & (low[..., 0] <= hx) & (high[..., 0] >= -hx) & (low[..., 1] <= hz) & \
