@@ -78,7 +78,6 @@ class AdvGrasp:
     def _run(self, obj, grasps, seed, run_dir, generator, f_max_N, overwrite, progress) -> dict:
         config = self.config
         start = time.perf_counter()
-        self.trial_timings: dict[str, float] = {}  # the trials' share of timings.json
         if not grasps:
             raise ConfigError("there are no grasps to attack (the generator returned none or the file is empty)")
         config.budget.check_object(obj.extents_m, obj.name)
@@ -133,7 +132,7 @@ class AdvGrasp:
         best = state.best if not searched.simplified else problem.evaluate(state.best).params
         carry_s = time.perf_counter() - finish_start
         try:
-            params, sim_before, sim_after, adversarial, after_contacts = self._finish(
+            params, sim_before, sim_after, adversarial, after_contacts, trial_timings = self._finish(
                 obj, problem, objective, deformation, grasps, state, best, resumed.stage, seed, record,
                 lambda stage: writer.checkpoint_stage(state, search_problem.intersections.record(), stage))
         except KeyboardInterrupt:
@@ -168,7 +167,7 @@ class AdvGrasp:
             "evaluations": int(search_problem.evaluations),
             "per_evaluation_ms": 1e3 * search_s / max(search_problem.evaluations, 1),
             "breakdown_s": dict(search_problem.timings),
-            **self.trial_timings,
+            **trial_timings,
         }
         writer.finish(record, adversarial.vertices, adversarial.faces,
                       {"name": config.deformation, "settings": deformation.settings()}, params, history, timings)
@@ -178,10 +177,10 @@ class AdvGrasp:
                 on_stage_checkpoint):
         """The steps after the search that decide the result: the trials on the original, the
         physics stage (on the full mesh), the trials on the result. Returns the result's
-        parameters, the trials before and after (None without), the adversarial object and its
-        contacts."""
+        parameters, the trials before and after (None without), the adversarial object, its
+        contacts and the trials' seconds (their share of ``timings.json``)."""
         config = self.config
-        params, sim_before, sim_after = best, None, None
+        params, sim_before, sim_after, timings = best, None, None, {}
         trials = AttackTrials(config, obj, grasps, objective, deformation, record) if config.simulate else None
         with trials or contextlib.nullcontext():
             if trials is not None:
@@ -196,8 +195,8 @@ class AdvGrasp:
             if trials is not None:
                 record["trials_spent"] = {"converged": trials.converged,
                                           "screening": record.get("physics_stage", {}).get("screening_trials", 0)}
-                self.trial_timings = dict(trials.timings)
-        return params, sim_before, sim_after, adversarial, after_contacts
+                timings = dict(trials.timings)
+        return params, sim_before, sim_after, adversarial, after_contacts, timings
 
     def _physics_stage(self, problem, objective, trials, sim_before, state, stage_state, seed, record,
                        on_checkpoint) -> np.ndarray:
