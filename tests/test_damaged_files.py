@@ -115,8 +115,9 @@ def test_a_damaged_index_is_rebuilt_and_complete_runs_are_not_run_again(tmp_path
     """First-use mistake: a truncated index.json; on main the suite ran every job again."""
     path = suite_file(tmp_path, seeds=(0, 1), iterations=10)
     suite = load_suite(path)
-    run_suite(suite, make_executor("local", 1), progress=Progress(io.StringIO()))
+    first = run_suite(suite, make_executor("local", 1), progress=Progress(io.StringIO()))
     index = suite.output / INDEX_JSON
+    assert first.count(DONE) == 2, index.read_text()  # both jobs ran whole before the damage
     index.write_bytes(index.read_bytes()[:150])
     before = {p: p.stat().st_mtime_ns for p in suite.output.glob("runs/*/results.json")}
     capsys.readouterr()
